@@ -19,6 +19,7 @@ from .errors import Span
 __all__ = [
     "Num", "Bool", "Name", "GearLit", "Unary", "Binary", "Call", "Step", "Latch", "Expr",
     "Assign", "Let", "Rule", "Transition", "Phase", "Param", "Example", "Ruleset",
+    "Symbol", "CheckedRuleset", "BUILTINS",
     "ASSIGN_OPS", "COMPARE_OPS", "ARITH_OPS", "LOGIC_OPS", "CALLS", "walk",
 ]
 
@@ -28,6 +29,8 @@ ASSIGN_OPS = ("=", "*=", "+=")
 ARITH_OPS = ("+", "-", "*", "/")
 COMPARE_OPS = ("<", "<=", ">", ">=", "==", "!=")
 LOGIC_OPS = ("and", "or")
+# Built-in names a rule may read besides signals, params and lets.
+BUILTINS = ("time_in_phase",)
 # Built-in functions written as calls.  integral(x) and held(cond, T) carry state; the others are pure.
 CALLS = ("abs", "min", "max", "clamp", "integral", "held")
 
@@ -216,6 +219,39 @@ class Ruleset:
     phases: tuple[Phase, ...]
     examples: tuple[Example, ...]
     span: Span = field(default=NOSPAN, compare=False)
+
+
+# ---------------------------------------------------------------------------- checked form
+@dataclass(frozen=True)
+class Symbol:
+    """A name a rule can read, as resolved by the checker."""
+
+    name: str
+    kind: str  # "signal" | "param" | "value" (a let) | "builtin"
+    type: str  # "num" | "bool"
+    dim: tuple = ()
+    node: object = None  # the Let, Param or ruledsl.plant.Signal it stands for
+    phase: str | None = None  # for a let: the phase it belongs to (None: top level)
+
+
+@dataclass(frozen=True)
+class CheckedRuleset:
+    """What the checker hands to the compiler: the AST plus everything resolved about it.
+
+    ``lets_in_order`` maps None to the top-level lets and each phase name to that phase's lets
+    (those written in the phase and in its rules), topologically sorted so that each refers only to
+    earlier ones of its group or to top-level lets.  ``channels`` are the plant's inputs in spec
+    order.  Warnings did not stop the check; errors raise CheckError instead.
+    """
+
+    ast: Ruleset
+    spec: object  # ruledsl.plant.PlantSpec
+    symbols: dict
+    channels: tuple
+    initial: str
+    lets_in_order: dict
+    signals_read: frozenset
+    warnings: tuple = ()
 
 
 def walk(node):

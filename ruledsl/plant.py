@@ -107,6 +107,20 @@ class PlantSpec:
     # the runner, so the interface stays free of any domain knowledge.
     kpis: str | None = None
     figures: str | None = None
+    # "module:attribute" of ``load_config(kind, ref, overrides) -> pydantic model`` where kind is
+    # "machine" or "site", ref a built-in name, a file path or None (the default), and overrides a
+    # mapping "dotted.path" -> value text (from --set).  Raises ConfigError naming file and field.
+    config_loader: str | None = None
+
+    def resolve(self, attr: str):
+        """Import the callable named by ``kpis``, ``figures`` or ``config_loader``."""
+        import importlib
+
+        ref = getattr(self, attr)
+        if not ref:
+            return None
+        mod, _, name = ref.partition(":")
+        return getattr(importlib.import_module(mod), name)
 
     def signal(self, name: str) -> Signal:
         for s in self.signals:
