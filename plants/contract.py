@@ -11,9 +11,11 @@ from __future__ import annotations
 
 import math
 
-from ruledsl.plant import Input, Signal
+from ruledsl.plant import Input, PlantSpec, Signal
 
-__all__ = ["INPUTS", "SIGNALS", "GEARS", "signal_names", "telemetry_names", "sensed_names"]
+__all__ = [
+    "INPUTS", "SIGNALS", "GEARS", "signal_names", "telemetry_names", "sensed_names", "wheel_loader_spec",
+]
 
 GEARS = ("F1", "F2", "F3", "F4", "N", "R1", "R2", "R3", "R4")
 PI = math.pi
@@ -64,6 +66,8 @@ SIGNALS: tuple[Signal, ...] = (
     _s("distance_to_pile", "m", -BIG, BIG, "distance from the cutting edge to the pile toe along the heading"),
     _s("distance_to_truck", "m", -BIG, BIG, "distance from the cutting edge to the truck's near side"),
     _s("bucket_over_truck", "1", 0, 1, "the bucket is above the truck body and higher than its side", "bool"),
+    _s("pile_bearing", "rad", -PI, PI, "direction to the dig point on the pile seen from the cab, relative to the heading, + left"),
+    _s("truck_bearing", "rad", -PI, PI, "direction to the truck's body centre seen from the cab, relative to the heading, + left"),
     _s("gear_engaged", "1", 0, 1, "the selected gear is engaged (no shift in progress)", "bool"),
     # --- telemetry: for the report only
     _t("engine_torque", "N*m", -BIG, BIG, "engine brake torque"),
@@ -96,3 +100,26 @@ def sensed_names() -> list[str]:
 
 def telemetry_names() -> list[str]:
     return [s.name for s in SIGNALS if not s.sensed]
+
+
+def wheel_loader_spec(name: str, max_step: float, doc: str = "", **extra) -> PlantSpec:
+    """The PlantSpec of a wheel-loader plant: the shared catalogue plus the plant's own settings.
+
+    Builds without importing scipy or pymunk, so ``ruledsl check`` stays fast.  ``extra`` passes
+    ``kpis``, ``figures``, ``config_loader`` (and anything PlantSpec gains) through.
+    """
+    from .machine import Machine, Site
+
+    extra.setdefault("kpis", "plants.report:cycle_kpis")
+    extra.setdefault("figures", "plants.report:draw_figures")
+    extra.setdefault("config_loader", "plants.config:load_config")
+    return PlantSpec(
+        name=name,
+        signals=SIGNALS,
+        inputs=INPUTS,
+        max_step=max_step,
+        machine_model=Machine,
+        site_model=Site,
+        doc=doc,
+        **extra,
+    )
