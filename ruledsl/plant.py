@@ -111,9 +111,13 @@ class PlantSpec:
     # "machine" or "site", ref a built-in name, a file path or None (the default), and overrides a
     # mapping "dotted.path" -> value text (from --set).  Raises ConfigError naming file and field.
     config_loader: str | None = None
+    # "module:attr" of ``draw_comparison(dfs, summaries, out_dir, *, machines) -> list[Path]``: the
+    # plant's figures comparing several runs (``ruledsl compare``); dfs and summaries are keyed by
+    # the variant's name, machines maps the same names to the machine models used.
+    compare_figures: str | None = None
 
     def resolve(self, attr: str):
-        """Import the callable named by ``kpis``, ``figures`` or ``config_loader``."""
+        """Import the callable named by ``kpis``, ``figures``, ``config_loader`` or ``compare_figures``."""
         import importlib
 
         ref = getattr(self, attr)
