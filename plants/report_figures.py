@@ -42,6 +42,7 @@ SIZES: dict[str, tuple[float, float]] = {
 }
 ANGLE_MARK_PERIOD_S = 0.5  # the paper draws the cutting edge angle "each 0.5 seconds"
 ANGLE_MARK_LENGTH_M = 0.35  # drawn length of the bucket-bottom line at each mark
+LABEL_SPACING_M = 0.15  # angle values closer than this to the previous label are not written
 DIG_LEAD_S = 1.0  # shown before the edge enters the pile
 DIG_TAIL_S = 0.5  # shown after it leaves
 
@@ -145,6 +146,7 @@ def _angle_marks(ax: Any, t: Any, ex: Any, ey: Any, ang: Any, t_in: float, h: fl
     """The cutting edge's global angle every ANGLE_MARK_PERIOD_S from ``t_in``: a line along the bucket
     bottom (from the edge backwards, so a rolled-back bucket slopes up towards the pile) and its value."""
     marks = 0
+    last_label: tuple[float, float] | None = None
     for i in range(len(t)):
         if not (math.isfinite(t[i]) and math.isfinite(ang[i]) and math.isfinite(ex[i]) and math.isfinite(ey[i])):
             continue
@@ -155,8 +157,10 @@ def _angle_marks(ax: Any, t: Any, ex: Any, ey: Any, ang: Any, t_in: float, h: fl
         y1 = ey[i] - ANGLE_MARK_LENGTH_M * math.sin(ang[i])
         ax.plot([ex[i], x1], [ey[i], y1], color="tab:blue", lw=1.4, zorder=4,
                 label="cutting-edge angle every 0.5 s" if marks == 0 else None)
-        ax.annotate(f"{math.degrees(ang[i]):.0f}°", (x1, y1), xytext=(-2, 3), textcoords="offset points",
-                    fontsize=7, color="tab:blue", ha="right", va="bottom", zorder=5)
+        if last_label is None or math.hypot(x1 - last_label[0], y1 - last_label[1]) >= LABEL_SPACING_M:
+            ax.annotate(f"{math.degrees(ang[i]):.0f}°", (x1, y1), xytext=(-2, 3), textcoords="offset points",
+                        fontsize=7, color="tab:blue", ha="right", va="bottom", zorder=5)
+            last_label = (x1, y1)  # a slow dig puts marks close together: label only those apart
         marks += 1
     return marks
 
