@@ -1,0 +1,156 @@
+"""``ruledsl compare`` and ``ruledsl sweep``: studies of virtual prototypes (see docs/studies.md).
+
+Heavy modules (pandas, matplotlib, dask) are imported inside the commands, so registering these
+parsers costs nothing for ``ruledsl check``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from .errors import UsageError
+
+__all__ = ["Progress", "register"]
+
+
+def _pairs(values: list[str] | None, option: str) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for text in values or []:
+        name, eq, value = text.partition("=")
+        if not eq or not name.strip():
+            raise UsageError(f"{option} takes NAME=VALUE, got {text!r}")
+        out[name.strip()] = value.strip()
+    return out
+
+
+def _default_out(kind: str, ruleset: str) -> Path:
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    return Path("runs") / f"{kind}-{Path(ruleset).stem}-{stamp}"
+
+
+def _default_ruleset() -> str:
+    for base in (Path.cwd(), Path(__file__).resolve().parent.parent):
+        p = base / "rulesets" / "short_loading_cycle.rules"
+        if p.is_file():
+            return str(p)
+    raise UsageError("no RULESET given and rulesets/short_loading_cycle.rules not found")
+
+
+class Progress:
+    """A one-line progress bar on stderr (only on a terminal): done, failed, time left."""
+
+    def __init__(self, stream=None, width: int = 28, enabled: bool | None = None):
+        self.stream = stream or sys.stderr
+        self.width = width
+        self.enabled = self.stream.isatty() if enabled is None else enabled
+        self.t0 = time.monotonic()
+        self.start_done: int | None = None
+
+    @staticmethod
+    def eta_text(seconds: float | None) -> str:
+        if seconds is None:
+            return "--"
+        s = round(seconds)
+        return f"{s // 3600}h{s % 3600 // 60:02d}m" if s >= 3600 else f"{s // 60}m{s % 60:02d}s"
+
+    def line(self, done: int, failed: int, total: int, now: float | None = None) -> str:
+        now = time.monotonic() if now is None else now
+        if self.start_done is None:
+            self.start_done = done
+            self.t0 = now
+        ran = done - self.start_done
+        eta = (now - self.t0) / ran * (total - done) if ran > 0 else None
+        filled = int(self.width * done / total) if total else self.width
+        bar = "#" * filled + "-" * (self.width - filled)
+        return f"sweep [{bar}] {done}/{total} done, {failed} failed, {self.eta_text(eta)} left"
+
+    def __call__(self, done: int, failed: int, total: int) -> None:
+        text = self.line(done, failed, total)
+        if self.enabled:
+            end = "\n" if done >= total else ""
+            self.stream.write("\r" + text + end)
+            self.stream.flush()
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    import shutil
+
+    from .executors import open_executor
+    from .sweep import load_plan, run_sweep
+
+    if args.workers is not None and args.workers < 1:
+        raise UsageError("--workers must be at least 1")
+    ruleset = args.ruleset or _default_ruleset()
+    plan = load_plan(args.plan)
+    out = Path(args.out)
+    if args.restart and out.exists():
+        for name in ("results.jsonl", "results.parquet", "sweep.json"):
+            (out / name).unlink(missing_ok=True)
+        shutil.rmtree(out / "runs", ignore_errors=True)
+    progress = None if args.quiet else Progress()
+    with open_executor(args.workers, args.scheduler) as handle:
+        if not args.quiet:
+            print(f"ruledsl sweep: {args.plan} on {handle.describe}", file=sys.stderr)
+        report = run_sweep(plan, ruleset, out, handle, keep_timeseries=args.keep_timeseries,
+                           retry_failed=args.retry_failed, progress=progress)
+    print(f"{report.total} runs: {report.skipped} already done, {report.ran} run now "
+          f"({report.failed} failed) in {report.wall_time_s:.1f} s -> {report.table}")
+    for rid, err in report.failures[:5]:
+        print(f"  failed {rid}: {err.splitlines()[0] if err else ''}")
+    if len(report.failures) > 5:
+        print(f"  ... and {len(report.failures) - 5} more (see the 'error' column)")
+    return 0
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from .compare import compare, comparison_markdown
+
+    ruleset = args.ruleset or _default_ruleset()
+    if not args.machine or len(args.machine) < 2:
+        raise UsageError("give at least two machines: --machine A --machine B")
+    out = Path(args.out) if args.out else _default_out("compare", ruleset)
+    log = None if args.quiet else (lambda msg: print(msg, file=sys.stderr))
+    listing = compare(
+        ruleset, args.machine, out, plant=args.plant, site=args.site, cycles=args.cycles,
+        params=_pairs(args.param, "--param"), sets=_pairs(args.set, "--set"), seed=args.seed,
+        rate=args.rate, figures=not args.no_figures, log=log,
+    )
+    summaries = {row["name"]: row for row in listing}
+    refs = {row["name"]: row["machine_ref"] for row in listing}
+    print(comparison_markdown(summaries, refs, ruleset))
+    print(f"written to {out}")
+    return 0 if all(row.get("completed") for row in listing) else 1
+
+
+def register(sub) -> None:
+    p = sub.add_parser("compare", help="run the same rules on several machines and compare the KPIs",
+                       description="Run one ruleset unchanged on every --machine and compare them.")
+    p.add_argument("ruleset", nargs="?", metavar="RULESET", help="rule file (default: the shipped short loading cycle)")
+    p.add_argument("--machine", action="append", metavar="NAME|FILE", help="a machine; give two or more")
+    p.add_argument("--plant", default="lumped", help="plant name (default: lumped)")
+    p.add_argument("--site", metavar="NAME|FILE", help="the work site (default: the plant's default)")
+    p.add_argument("--cycles", type=int, default=1, help="loading cycles per run (default: 1)")
+    p.add_argument("--param", action="append", metavar="NAME=VALUE", help="override a ruleset param")
+    p.add_argument("--set", action="append", metavar="PATH=VALUE", help="override a machine/site field on every machine")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--rate", type=float, help="operator rate in Hz (default: the runner's, 50)")
+    p.add_argument("--out", metavar="DIR", help="output directory (default: runs/compare-<ruleset>-<time>)")
+    p.add_argument("--no-figures", action="store_true", help="write the tables only")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=_cmd_compare)
+
+    s = sub.add_parser("sweep", help="run a plan of many runs (grid and Monte Carlo), resumable",
+                       description="Run every point of a plan file; rerunning the same command resumes.")
+    s.add_argument("ruleset", nargs="?", metavar="RULESET", help="rule file (default: the shipped short loading cycle)")
+    s.add_argument("--plan", required=True, metavar="PLAN.toml", help="the plan: [grid] and/or [random] axes")
+    s.add_argument("--out", required=True, metavar="DIR", help="results directory (resumed when it exists)")
+    s.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: number of cores)")
+    s.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask cluster instead")
+    s.add_argument("--keep-timeseries", action="store_true", help="keep each run's timeseries.parquet")
+    s.add_argument("--retry-failed", action="store_true", help="rerun the runs that failed before")
+    s.add_argument("--restart", action="store_true", help="discard the results in DIR and start over")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.set_defaults(func=_cmd_sweep)

@@ -1,0 +1,285 @@
+"""The one execution seam of studies: a ``concurrent.futures.Executor`` running small run tasks.
+
+* :class:`RunTask` is what travels to a worker: a few strings and numbers, never a plant or a
+  compiled ruleset.
+* :func:`execute` runs one task inside a worker.  Each worker process builds a plant once per
+  (plant name, options) and keeps it in a per-process cache; the runner resets it for every run.
+  It never raises for a run that goes wrong: it returns a result with ``status="failed"`` and the
+  error, so a sweep goes on.
+* :func:`local_pool` (a process pool, default one worker per core) and :func:`dask_executor` (a
+  ``dask.distributed`` Client on an existing cluster, ``client.get_executor()``) give an
+  :class:`ExecutorHandle`; the sweep does not know which one it drives.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import time
+import traceback
+from collections.abc import Callable
+from contextlib import contextmanager, suppress
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+__all__ = [
+    "ExecutorHandle",
+    "RunTask",
+    "build_run_spec",
+    "dask_executor",
+    "execute",
+    "failed_result",
+    "local_pool",
+    "open_executor",
+]
+
+DEFAULT_RUNNER = "ruledsl.run:run"
+
+
+@dataclass(frozen=True)
+class RunTask:
+    """One run of a study, small enough to pickle cheaply for any executor."""
+
+    run_id: str
+    ruleset: str
+    plant: str
+    machine: str | None
+    site: str | None
+    seed: int
+    cycles: int
+    rate: float | None
+    params: dict[str, Any]
+    sets: dict[str, str]  # dotted path -> value text, as ``--set`` takes it
+    plant_options: dict[str, Any]
+    out_dir: str
+    keep_timeseries: bool = False
+    figures: bool = False
+    runner: str = DEFAULT_RUNNER  # "module:attr" of run(spec, *, plant=None); its module has RunSpec
+
+
+def _resolve(ref: str) -> Any:
+    import importlib
+
+    mod, _, attr = ref.partition(":")
+    return getattr(importlib.import_module(mod), attr)
+
+
+# The RunSpec field names this module fills, with the spellings a runner may use for them.
+_SPEC_ALIASES = {
+    "ruleset": ("ruleset", "ruleset_path", "path"),
+    "plant": ("plant", "plant_name"),
+    "machine": ("machine", "machine_ref"),
+    "site": ("site", "site_ref"),
+    "seed": ("seed",),
+    "cycles": ("cycles",),
+    "rate": ("rate", "rate_hz"),
+    "params": ("params",),
+    "sets": ("sets", "set", "overrides"),
+    "plant_options": ("plant_options",),
+    "out_dir": ("out", "out_dir", "output"),
+    "keep_timeseries": ("keep_timeseries",),
+    "figures": ("figures",),
+}
+
+
+def _spec_field_names(cls: type) -> set[str]:
+    if hasattr(cls, "model_fields"):
+        return set(cls.model_fields)
+    try:
+        return {f.name for f in fields(cls)}
+    except TypeError:
+        import inspect
+
+        return set(inspect.signature(cls).parameters)
+
+
+def build_run_spec(task: RunTask) -> Any:
+    """The runner module's ``RunSpec`` for ``task``; a value left as None keeps the runner's default."""
+    import importlib
+
+    module = importlib.import_module(task.runner.partition(":")[0])
+    cls = module.RunSpec
+    names = _spec_field_names(cls)
+    kwargs: dict[str, Any] = {}
+    for ours, spellings in _SPEC_ALIASES.items():
+        value = getattr(task, ours)
+        if value is None:
+            continue
+        for name in spellings:
+            if name in names:
+                kwargs[name] = value
+                break
+        else:
+            if ours in ("ruleset", "plant", "out_dir") or value:
+                raise TypeError(f"{module.__name__}.RunSpec has no field for {ours!r}")
+    return cls(**kwargs)
+
+
+_PLANTS: dict[tuple[str, str], Any] = {}
+
+
+def _plant_for(name: str, options: dict[str, Any]) -> Any:
+    """This process's plant for (name, options), built on first use."""
+    import json
+
+    from .plant import load_plant
+
+    key = (name, json.dumps(options, sort_keys=True, default=str))
+    plant = _PLANTS.get(key)
+    if plant is None:
+        plant = load_plant(name)(**options)
+        _PLANTS[key] = plant
+    return plant
+
+
+def _drop_plant(name: str, options: dict[str, Any]) -> None:
+    import json
+
+    plant = _PLANTS.pop((name, json.dumps(options, sort_keys=True, default=str)), None)
+    if plant is not None:
+        with suppress(Exception):  # a plant in an unknown state may also fail to close
+            plant.close()
+
+
+def worker_name() -> str:
+    """Where this code runs: the Dask worker's address, else host:pid."""
+    try:
+        from distributed import get_worker
+
+        return get_worker().address
+    except (ImportError, ValueError):
+        return f"{socket.gethostname()}:{os.getpid()}"
+
+
+def execute(task: RunTask) -> dict[str, Any]:
+    """Run one task here; return ``{run_id, status, error, summary, wall_time_s, worker}``.
+
+    ``status`` is ``"ok"`` for a completed run, ``"failed"`` for a run that failed (its summary says
+    why) or could not be carried out (a bad machine name, an exception: ``summary`` is None).
+    """
+    from .errors import RuledslError
+
+    t0 = time.perf_counter()
+    summary = None
+    try:
+        plant = _plant_for(task.plant, task.plant_options)
+        runner = _resolve(task.runner)
+        os.makedirs(task.out_dir, exist_ok=True)
+        summary = runner(build_run_spec(task), plant=plant)
+        ok = bool(summary.get("completed"))
+        error = None if ok else str(summary.get("failure") or "run did not complete")
+    except RuledslError as exc:
+        ok, error = False, str(exc)
+    except Exception as exc:  # noqa: BLE001 - a bug or a broken model must not stop the sweep: record it
+        ok = False
+        tb = traceback.extract_tb(exc.__traceback__)
+        where = f" (at {tb[-1].filename}:{tb[-1].lineno})" if tb else ""
+        error = f"{type(exc).__name__}: {exc}{where}"
+        _drop_plant(task.plant, task.plant_options)  # its state is unknown now
+    return {
+        "run_id": task.run_id,
+        "status": "ok" if ok else "failed",
+        "error": error,
+        "summary": summary,
+        "wall_time_s": time.perf_counter() - t0,
+        "worker": worker_name(),
+    }
+
+
+def failed_result(task: RunTask, exc: BaseException, where: str) -> dict[str, Any]:
+    """The result of a task whose worker could not return one (it died, or the result was lost)."""
+    return {
+        "run_id": task.run_id,
+        "status": "failed",
+        "error": f"worker error on {where}: {type(exc).__name__}: {exc}",
+        "summary": None,
+        "wall_time_s": None,
+        "worker": None,
+    }
+
+
+# ------------------------------------------------------------------------------------------------
+# Executors
+
+
+@dataclass
+class ExecutorHandle:
+    """An executor, how many runs it works on at once, and a name for messages."""
+
+    executor: Any
+    workers: int
+    describe: str
+    _close: Callable[[], None] = field(default=lambda: None, repr=False)
+
+    def submit(self, fn, *args):
+        return self.executor.submit(fn, *args)
+
+    def close(self) -> None:
+        self._close()
+
+
+def _ignore_sigint() -> None:
+    """Workers leave Ctrl-C to the parent, which cancels and stops them in order."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@contextmanager
+def local_pool(workers: int | None = None):
+    """A process pool of ``workers`` processes (default: the number of cores)."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    n = workers or os.cpu_count() or 1
+    ctx = multiprocessing.get_context("forkserver")
+    pool = ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_ignore_sigint)
+    interrupted = False
+    try:
+        yield ExecutorHandle(pool, n, f"local pool of {n} process{'es' if n != 1 else ''}")
+    except BaseException:
+        interrupted = True
+        raise
+    finally:
+        if interrupted:
+            # Do not wait for the runs in progress: they are not recorded and rerun on resume.
+            procs = list(getattr(pool, "_processes", {}).values())
+            pool.shutdown(wait=False, cancel_futures=True)
+            for p in procs:
+                p.terminate()
+            for p in procs:
+                p.join(5)
+        else:
+            pool.shutdown(wait=True)
+
+
+@contextmanager
+def dask_executor(address: str, *, timeout: float = 10.0):
+    """A ``dask.distributed`` Client on the cluster at ``address`` and its executor."""
+    from .errors import UsageError
+
+    try:
+        from distributed import Client
+    except ImportError:  # pragma: no cover - dask[distributed] is a dependency
+        raise UsageError("--scheduler needs dask.distributed (pip install 'dask[distributed]')") from None
+    try:
+        client = Client(address, timeout=timeout, set_as_default=False)
+    except (OSError, TimeoutError) as exc:
+        raise UsageError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
+    ex = None
+    try:
+        nthreads = client.nthreads()
+        n = sum(nthreads.values()) or 1
+        ex = client.get_executor(pure=False)
+        yield ExecutorHandle(ex, n, f"Dask cluster at {address} ({len(nthreads)} workers, {n} threads)")
+    finally:
+        if ex is not None:
+            ex.shutdown(wait=False)
+        client.close()
+
+
+def open_executor(workers: int | None = None, scheduler: str | None = None):
+    """The context manager for ``--workers`` / ``--scheduler``."""
+    if scheduler:
+        return dask_executor(scheduler)
+    return local_pool(workers)

@@ -1,0 +1,579 @@
+"""Sweeps: a plan file expanded into runs, executed through one Executor, resumable.
+
+A plan is a TOML file (see ``docs/studies.md``)::
+
+    plant = "lumped"              # fixed settings of every run
+    cycles = 1
+    machine = "medium"
+    [params]                      # fixed ruleset params
+    slip_limit = 0.15
+    [set]                         # fixed machine/site fields (dotted paths)
+    "site.pile.slope_deg" = 34
+
+    [grid]                        # every combination of these axes
+    machine = ["medium", "medium-weak-converter"]
+    "set.machine.converter.K_scale" = [1.0, 1.1, 1.2]
+
+    [random]                      # Monte Carlo samples, crossed with the grid
+    samples = 16
+    seed = 7                      # the sampler's seed (run seeds vary on a ``seed`` axis)
+    "param.slip_limit" = { dist = "uniform", low = 0.1, high = 0.2 }
+    "param.slope_band" = { dist = "normal", mean = 5.0, std = 1.0 }
+    site = { dist = "choice", values = ["default"] }
+
+Axes are ``machine``, ``site``, ``seed``, ``param.NAME`` and ``set.PATH``.  Unquoted dotted keys
+(``set.engine.inertia_kgm2 = [2, 3]``) are the same axis as quoted ones.
+
+Every run has an id computed from its axis values alone, so the same point of a plan always has the
+same id: finished runs are found again when a sweep resumes (or grows), and nothing is redone.
+Results are journalled to ``DIR/results.jsonl`` after every run (an append, flushed) and
+``DIR/results.parquet`` (one row per run) is rewritten atomically from the journal at most every
+``parquet_every_s`` seconds and always at the end, also on Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+import itertools
+import json
+import math
+import os
+import re
+import time
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from .errors import ConfigError, Span
+
+__all__ = [
+    "Distribution",
+    "Plan",
+    "ResultStore",
+    "RunPoint",
+    "SweepReport",
+    "expand",
+    "load_plan",
+    "make_tasks",
+    "parse_plan",
+    "run_id",
+    "run_sweep",
+    "summary_columns",
+]
+
+Scalar = str | int | float | bool
+FIXED_AXES = ("machine", "site", "seed")
+AXIS_PREFIXES = ("param.", "set.")
+RESERVED = ("run_id", "status", "error", "wall_time_s", "worker")
+
+
+def _check_axis(name: str) -> None:
+    if name in FIXED_AXES or any(name.startswith(p) and len(name) > len(p) for p in AXIS_PREFIXES):
+        return
+    known = [*FIXED_AXES, "param.NAME", "set.PATH"]
+    close = difflib.get_close_matches(name, FIXED_AXES, n=1)
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    raise ValueError(f"unknown axis {name!r}{hint}; axes are {', '.join(known)}")
+
+
+class Distribution(BaseModel):
+    """One random axis: ``uniform`` (low, high), ``normal`` (mean, std) or ``choice`` (values)."""
+
+    model_config = ConfigDict(extra="forbid")
+    dist: Literal["uniform", "normal", "choice"]
+    low: float | None = None
+    high: float | None = None
+    mean: float | None = None
+    std: float | None = Field(None, ge=0)
+    values: list[Scalar] | None = None
+
+    @model_validator(mode="after")
+    def _complete(self):
+        need = {"uniform": ("low", "high"), "normal": ("mean", "std"), "choice": ("values",)}[self.dist]
+        missing = [k for k in need if getattr(self, k) is None]
+        if missing:
+            raise ValueError(f"dist {self.dist!r} needs {' and '.join(missing)}")
+        extra = [k for k in ("low", "high", "mean", "std", "values") if k not in need and getattr(self, k) is not None]
+        if extra:
+            raise ValueError(f"dist {self.dist!r} does not take {', '.join(extra)}")
+        if self.dist == "uniform" and not self.low < self.high:
+            raise ValueError("uniform needs low < high")
+        if self.dist == "choice" and not self.values:
+            raise ValueError("choice needs at least one value")
+        return self
+
+    def draw(self, rng, n: int) -> list[Scalar]:
+        if self.dist == "uniform":
+            return [float(v) for v in rng.uniform(self.low, self.high, n)]
+        if self.dist == "normal":
+            return [float(v) for v in rng.normal(self.mean, self.std, n)]
+        idx = rng.integers(0, len(self.values), n)
+        return [self.values[int(i)] for i in idx]
+
+
+class RandomTable(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    samples: int = Field(ge=1)
+    seed: int = 0
+    axes: dict[str, Distribution] = {}
+
+
+class Plan(BaseModel):
+    """A parsed, validated plan.  ``grid`` and ``random.axes`` map axis names to values."""
+
+    model_config = ConfigDict(extra="forbid", populate_by_name=True)
+    plant: str = "lumped"
+    cycles: int = Field(1, ge=1)
+    machine: str | None = None
+    site: str | None = None
+    seed: int = 0
+    rate: float | None = Field(None, gt=0)
+    params: dict[str, Scalar] = {}
+    sets: dict[str, Scalar | list[Scalar]] = Field(default_factory=dict, alias="set")
+    plant_options: dict[str, Any] = {}
+    grid: dict[str, list[Scalar]] = {}
+    random: RandomTable | None = None
+    source: str | None = Field(None, exclude=True)
+
+    @model_validator(mode="after")
+    def _axes(self):
+        # Errors name their key themselves: a model-level error has no location of its own.
+        for name, values in self.grid.items():
+            try:
+                _check_axis(name)
+            except ValueError as exc:
+                raise ValueError(f"field 'grid.{name}': {exc}") from None
+            if not values:
+                raise ValueError(f"field 'grid.{name}': a grid axis has no values")
+            if name == "seed" and not all(isinstance(v, int) and not isinstance(v, bool) for v in values):
+                raise ValueError("field 'grid.seed': the axis 'seed' takes integers")
+        if self.random:
+            for name in self.random.axes:
+                try:
+                    _check_axis(name)
+                except ValueError as exc:
+                    raise ValueError(f"field 'random.{name}': {exc}") from None
+                if name in self.grid:
+                    raise ValueError(f"field 'random.{name}': axis {name!r} is in both [grid] and [random]")
+        return self
+
+    @property
+    def axes(self) -> list[str]:
+        return [*self.grid, *(self.random.axes if self.random else {})]
+
+    def fingerprint(self, ruleset: str | os.PathLike) -> dict[str, Any]:
+        """The settings every run shares; a results directory may only be resumed with the same."""
+        text = Path(ruleset).read_bytes() if Path(ruleset).is_file() else b""
+        return {
+            "ruleset": str(ruleset),
+            "ruleset_sha256": hashlib.sha256(text).hexdigest(),
+            "plant": self.plant,
+            "cycles": self.cycles,
+            "machine": self.machine,
+            "site": self.site,
+            "seed": self.seed,
+            "rate": self.rate,
+            "params": dict(sorted(self.params.items())),
+            "set": dict(sorted(self.sets.items())),
+            "plant_options": self.plant_options,
+        }
+
+
+# ------------------------------------------------------------------------------------------------
+# Reading a plan
+
+
+def _flatten(table: Mapping[str, Any], prefix: str = "", *, leaf: Callable[[Any], bool]) -> dict[str, Any]:
+    """Join nested TOML tables into dotted keys, stopping at values ``leaf`` accepts."""
+    out: dict[str, Any] = {}
+    for k, v in table.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict) and not leaf(v):
+            out.update(_flatten(v, key + ".", leaf=leaf))
+        else:
+            out[key] = v
+    return out
+
+
+def _toml_error(exc, path: str, text: str) -> ConfigError:
+    m = re.search(r"\(at line (\d+), column (\d+)\)", str(exc))
+    msg = re.sub(r"\s*\(at (line \d+, column \d+|end of document)\)", "", str(exc))
+    lines = text.splitlines()
+    if m:
+        line, col = int(m.group(1)), int(m.group(2))
+    elif "end of document" in str(exc) and lines:
+        line, col = len(lines), len(lines[-1]) + 1
+    else:
+        return ConfigError(f"invalid TOML: {msg}", Span(file=path))
+    src = lines[line - 1] if 0 < line <= len(lines) else None
+    return ConfigError(f"invalid TOML: {msg}", Span(file=path, line=line, column=col, source_line=src))
+
+
+def parse_plan(text: str, path: str = "<plan>") -> Plan:
+    """Parse plan text; errors are ConfigError naming the file and line:col or the key path."""
+    import tomllib
+
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise _toml_error(exc, path, text) from None
+    data = dict(data)
+    for key in ("params", "set"):
+        if isinstance(data.get(key), dict):
+            data[key] = _flatten(data[key], leaf=lambda v: False)
+    if isinstance(data.get("grid"), dict):
+        data["grid"] = _flatten(data["grid"], leaf=lambda v: False)
+        for k, v in data["grid"].items():
+            if not isinstance(v, list):
+                raise ConfigError(f"field 'grid.{k}': a grid axis takes a list of values, got {v!r}", Span(file=path))
+    if isinstance(data.get("random"), dict):
+        rnd = dict(data["random"])
+        head = {k: rnd.pop(k) for k in ("samples", "seed") if k in rnd}
+        head["axes"] = _flatten(rnd, leaf=lambda v: "dist" in v)
+        for k, v in head["axes"].items():
+            if not isinstance(v, dict):
+                raise ConfigError(
+                    f"field 'random.{k}': a random axis is a table like "
+                    f"{{ dist = \"uniform\", low = 0, high = 1 }}, got {v!r}",
+                    Span(file=path),
+                )
+        data["random"] = head
+    try:
+        plan = Plan.model_validate(data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        loc = [str(p) for p in err["loc"]]
+        if loc[:2] and loc[0] == "random" and len(loc) > 1 and loc[1] == "axes":
+            loc = ["random", *loc[2:]]
+        where = ".".join(loc)
+        msg = err["msg"].removeprefix("Value error, ")
+        if err["type"] == "extra_forbidden":
+            names = list(Plan.model_fields) + ["set"]
+            close = difflib.get_close_matches(loc[-1], names, n=1)
+            msg = "unknown setting" + (f" (did you mean {close[0]!r}?)" if close else "")
+        prefix = f"field '{where}': " if where else ""
+        raise ConfigError(f"{prefix}{msg}", Span(file=path)) from None
+    plan.source = path
+    return plan
+
+
+def load_plan(path: str | os.PathLike) -> Plan:
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"cannot read plan: {exc.strerror}", Span(file=str(p))) from None
+    return parse_plan(text, str(p))
+
+
+# ------------------------------------------------------------------------------------------------
+# Expansion
+
+
+def run_id(values: Mapping[str, Scalar]) -> str:
+    """A stable id from axis values alone (order of the mapping does not matter)."""
+    canon = json.dumps(dict(values), sort_keys=True, separators=(",", ":"), allow_nan=True)
+    return "r" + hashlib.sha256(canon.encode()).hexdigest()[:12]
+
+
+@dataclass(frozen=True)
+class RunPoint:
+    index: int
+    run_id: str
+    values: dict[str, Scalar]
+
+
+def expand(plan: Plan) -> list[RunPoint]:
+    """Every run of the plan: the grid's product crossed with the random samples.
+
+    Random draws come from ``numpy.random.default_rng(random.seed)``, one vector per axis in the
+    order the file lists them, so a plan always expands to the same runs.  Points that repeat
+    (a ``choice`` drawn twice) are one run: runs are deterministic.
+    """
+    grid_names = list(plan.grid)
+    combos = [dict(zip(grid_names, c)) for c in itertools.product(*plan.grid.values())] or [{}]
+    samples: list[dict[str, Scalar]] = [{}]
+    if plan.random is not None:
+        import numpy as np
+
+        rng = np.random.default_rng(plan.random.seed)
+        n = plan.random.samples
+        draws = {name: d.draw(rng, n) for name, d in plan.random.axes.items()}
+        samples = [{name: draws[name][i] for name in draws} for i in range(n)]
+    points: list[RunPoint] = []
+    seen: set[str] = set()
+    for combo in combos:
+        for sample in samples:
+            values = {**combo, **sample}
+            rid = run_id(values)
+            if rid in seen:
+                continue
+            seen.add(rid)
+            points.append(RunPoint(len(points), rid, values))
+    return points
+
+
+def _toml_text(v: Any) -> str:
+    """A value as TOML text, the form ``--set`` takes."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_text(x) for x in v) + "]"
+    return json.dumps(str(v))
+
+
+def make_tasks(plan: Plan, points: Iterable[RunPoint], ruleset: str, out_dir: str | os.PathLike,
+               *, keep_timeseries: bool = False, runner: str | None = None):
+    """The small, picklable task of each run (see :class:`ruledsl.executors.RunTask`)."""
+    from .executors import RunTask
+
+    tasks = []
+    for pt in points:
+        params = dict(plan.params)
+        sets = {k: _toml_text(v) for k, v in plan.sets.items()}
+        for k, v in pt.values.items():
+            if k.startswith("param."):
+                params[k[6:]] = v
+            elif k.startswith("set."):
+                sets[k[4:]] = _toml_text(v)
+        tasks.append(RunTask(
+            run_id=pt.run_id,
+            ruleset=str(ruleset),
+            plant=plan.plant,
+            machine=pt.values.get("machine", plan.machine),
+            site=pt.values.get("site", plan.site),
+            seed=int(pt.values.get("seed", plan.seed)),
+            cycles=plan.cycles,
+            rate=plan.rate,
+            params=params,
+            sets=sets,
+            plant_options=dict(plan.plant_options),
+            out_dir=str(Path(out_dir) / "runs" / pt.run_id),
+            keep_timeseries=keep_timeseries,
+            **({"runner": runner} if runner else {}),
+        ))
+    return tasks
+
+
+# ------------------------------------------------------------------------------------------------
+# Results
+
+
+def summary_columns(summary: Mapping[str, Any] | None, axes: Iterable[str]) -> dict[str, Any]:
+    """Flatten a run summary into table columns.
+
+    Scalars become columns under their key, nested tables join with dots
+    (``operability.throttle.dose``), lists become their length as ``n_<key>`` (``n_cycles``).
+    A key that clashes with an axis or a sweep column gets the prefix ``summary.``.
+    """
+    if not summary:
+        return {}
+    taken = set(RESERVED) | set(axes)
+    out: dict[str, Any] = {}
+
+    def put(key: str, v: Any) -> None:
+        if isinstance(v, dict):
+            for k2, v2 in v.items():
+                put(f"{key}.{k2}", v2)
+        elif isinstance(v, (list, tuple)):
+            out[f"n_{key}"] = len(v)
+        elif v is None or isinstance(v, (str, int, float, bool)):
+            out[f"summary.{key}" if key in taken else key] = v
+
+    for k, v in summary.items():
+        if k in ("sets",):
+            continue
+        put(k, v)
+    return out
+
+
+class ResultStore:
+    """The journal and table of one sweep directory."""
+
+    def __init__(self, out_dir: str | os.PathLike, plan: Plan, points: list[RunPoint], fingerprint: dict,
+                 *, parquet_every_s: float = 2.0):
+        self.dir = Path(out_dir)
+        self.plan = plan
+        self.points = points
+        self.by_id = {p.run_id: p for p in points}
+        self.journal = self.dir / "results.jsonl"
+        self.table = self.dir / "results.parquet"
+        self.rows: dict[str, dict[str, Any]] = {}
+        self.parquet_every_s = parquet_every_s
+        self._last_write = 0.0
+        self._dirty = False
+        self.dir.mkdir(parents=True, exist_ok=True)
+        self._check_fingerprint(fingerprint)
+        self._read_journal()
+
+    def _check_fingerprint(self, fp: dict) -> None:
+        meta = self.dir / "sweep.json"
+        if meta.exists():
+            old = json.loads(meta.read_text()).get("settings", {})
+            if old != json.loads(json.dumps(fp)):
+                diff = [k for k in sorted(set(old) | set(fp)) if old.get(k) != json.loads(json.dumps(fp)).get(k)]
+                raise ConfigError(
+                    f"{self.dir} holds a sweep with other fixed settings ({', '.join(diff)} differ); "
+                    "use another --out, or --restart to discard it",
+                    Span(file=self.plan.source),
+                )
+        _atomic_write(meta, json.dumps({"settings": fp, "axes": self.plan.axes}, indent=2))
+
+    def _read_journal(self) -> None:
+        if not self.journal.exists():
+            return
+        with self.journal.open("rb") as fh:
+            for raw in fh:
+                try:
+                    row = json.loads(raw)
+                except ValueError:  # a line cut short by a killed process
+                    continue
+                self.rows[row["run_id"]] = row
+
+    def finished(self, *, retry_failed: bool = False) -> set[str]:
+        """Ids of this plan's runs that need no rerun."""
+        return {rid for rid, row in self.rows.items()
+                if rid in self.by_id and (row["status"] == "ok" or not retry_failed)}
+
+    def add(self, row: dict[str, Any]) -> None:
+        line = json.dumps(row, allow_nan=True, default=str) + "\n"
+        with self.journal.open("a", encoding="utf-8") as fh:
+            fh.write(line)
+            fh.flush()
+            os.fsync(fh.fileno())
+        self.rows[row["run_id"]] = row
+        self._dirty = True
+        if time.monotonic() - self._last_write >= self.parquet_every_s:
+            self.write_table()
+
+    def frame(self):
+        """This plan's rows as a DataFrame, in plan order."""
+        import pandas as pd
+
+        lead = ["run_id", *self.plan.axes, "status", "error", "wall_time_s", "worker"]
+        rows = [self.rows[p.run_id] for p in self.points if p.run_id in self.rows]
+        df = pd.DataFrame(rows)
+        if df.empty:
+            return pd.DataFrame(columns=lead)
+        for c in lead:
+            if c not in df:
+                df[c] = None
+        df = df[lead + [c for c in df.columns if c not in lead]]
+        for c in df.columns:
+            if df[c].dtype == object:
+                kinds = {type(v) for v in df[c] if v is not None and not (isinstance(v, float) and math.isnan(v))}
+                if len(kinds) > 1 and not kinds <= {int, float}:
+                    df[c] = [None if v is None else str(v) for v in df[c]]
+        return df.reset_index(drop=True)
+
+    def write_table(self) -> None:
+        df = self.frame()
+        tmp = self.table.with_name(self.table.name + ".tmp")
+        df.to_parquet(tmp, index=False)
+        os.replace(tmp, self.table)
+        self._last_write = time.monotonic()
+        self._dirty = False
+
+    def flush(self) -> None:
+        if self._dirty or not self.table.exists():
+            self.write_table()
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+
+
+# ------------------------------------------------------------------------------------------------
+# Driving a sweep
+
+
+@dataclass
+class SweepReport:
+    total: int
+    skipped: int
+    ran: int = 0
+    failed: int = 0
+    wall_time_s: float = 0.0
+    table: Path | None = None
+    failures: list[tuple[str, str]] = field(default_factory=list)
+
+
+def _row(result: Mapping[str, Any], point: RunPoint, axes: list[str]) -> dict[str, Any]:
+    row: dict[str, Any] = {"run_id": point.run_id}
+    row.update({a: point.values.get(a) for a in axes})
+    row.update(status=result["status"], error=result.get("error"),
+               wall_time_s=result.get("wall_time_s"), worker=result.get("worker"))
+    row.update(summary_columns(result.get("summary"), axes))
+    return row
+
+
+def run_sweep(plan: Plan, ruleset: str | os.PathLike, out_dir: str | os.PathLike, executor_handle, *,
+              keep_timeseries: bool = False, retry_failed: bool = False, progress=None,
+              runner: str | None = None, parquet_every_s: float = 2.0) -> SweepReport:
+    """Run every unfinished point of ``plan`` through ``executor_handle`` (see ruledsl.executors).
+
+    ``progress(done, failed, total)`` is called after every run.  At most twice as many runs as
+    workers are in flight, so Ctrl-C stops quickly; on any exit the table is written.
+    """
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    from .executors import execute, failed_result
+
+    t0 = time.perf_counter()
+    points = expand(plan)
+    store = ResultStore(out_dir, plan, points, plan.fingerprint(ruleset), parquet_every_s=parquet_every_s)
+    done_ids = store.finished(retry_failed=retry_failed)
+    todo = [p for p in points if p.run_id not in done_ids]
+    report = SweepReport(total=len(points), skipped=len(points) - len(todo), table=store.table)
+    by_id = {p.run_id: p for p in todo}
+    tasks = make_tasks(plan, todo, str(ruleset), out_dir, keep_timeseries=keep_timeseries, runner=runner)
+    queue = list(reversed(tasks))
+    limit = max(1, 2 * executor_handle.workers)
+    inflight: dict[Any, Any] = {}
+    failed_before = sum(1 for rid in done_ids if store.rows[rid]["status"] != "ok")
+    if progress:
+        progress(report.skipped, failed_before, report.total)
+    try:
+        while queue or inflight:
+            while queue and len(inflight) < limit:
+                task = queue.pop()
+                inflight[executor_handle.submit(execute, task)] = task
+            finished, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
+            for fut in finished:
+                task = inflight.pop(fut)
+                try:
+                    result = fut.result()
+                except Exception as exc:  # noqa: BLE001 - the worker died or its result was lost
+                    result = failed_result(task, exc, executor_handle.describe)
+                _keep_summary(task, result)
+                store.add(_row(result, by_id[task.run_id], plan.axes))
+                report.ran += 1
+                if result["status"] != "ok":
+                    report.failed += 1
+                    report.failures.append((task.run_id, str(result.get("error"))))
+                if progress:
+                    progress(report.skipped + report.ran, failed_before + report.failed, report.total)
+    finally:
+        for fut in inflight:
+            fut.cancel()
+        store.flush()
+        report.wall_time_s = time.perf_counter() - t0
+    return report
+
+
+def _keep_summary(task, result: Mapping[str, Any]) -> None:
+    """Write the run's summary.json where the sweep keeps it, if the worker could not (remote disk)."""
+    summary = result.get("summary")
+    path = Path(task.out_dir) / "summary.json"
+    if summary is None or path.exists():
+        return
+    path.parent.mkdir(parents=True, exist_ok=True)
+    _atomic_write(path, json.dumps(summary, indent=2, allow_nan=True, default=str))

@@ -1,0 +1,315 @@
+"""Sweeps: plan parsing and errors, expansion, stable run ids, the results table, failures, resume.
+
+The runs use the toy cart of ``tests.studies_toy`` driven open loop by ``toy_run`` (the runner's
+shape), so every KPI in the table can be checked against a hand calculation:
+``t = sqrt(2 d m / (u F))`` to the goal, work = kinetic energy at the goal, fuel = work / (eta LHV).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from ruledsl.errors import ConfigError
+from ruledsl.executors import local_pool
+from ruledsl.sweep import ResultStore, expand, parse_plan, run_id, run_sweep, summary_columns
+from tests.studies_toy import ETA, LHV, hand_time
+
+ROOT = Path(__file__).resolve().parents[2]
+TOY = "tests.studies_toy:ToyPlant"
+RUNNER = "tests.studies_toy:toy_run"
+H = 1 / 50.0
+
+
+def plan_text(body: str) -> str:
+    return f'plant = "{TOY}"\n' + textwrap.dedent(body)
+
+
+# ------------------------------------------------------------------------------------------------
+# Plans
+
+
+def test_grid_expands_to_every_combination_in_file_order():
+    plan = parse_plan(plan_text("""
+        [grid]
+        machine = ["toy", "toy-heavy"]
+        "param.throttle" = [0.5, 1.0]
+        seed = [1, 2, 3]
+    """))
+    pts = expand(plan)
+    assert len(pts) == 12
+    assert plan.axes == ["machine", "param.throttle", "seed"]
+    assert pts[0].values == {"machine": "toy", "param.throttle": 0.5, "seed": 1}
+    assert pts[-1].values == {"machine": "toy-heavy", "param.throttle": 1.0, "seed": 3}
+    assert len({p.run_id for p in pts}) == 12
+
+
+def test_dotted_keys_quoted_or_not_are_the_same_axis():
+    a = parse_plan(plan_text('[grid]\n"set.machine.mass_kg" = [1.0, 2.0]\n'))
+    b = parse_plan(plan_text("[grid]\nset.machine.mass_kg = [1.0, 2.0]\n"))
+    assert a.grid == b.grid == {"set.machine.mass_kg": [1.0, 2.0]}
+    assert [p.run_id for p in expand(a)] == [p.run_id for p in expand(b)]
+
+
+def test_random_samples_are_reproducible_within_bounds_and_crossed_with_the_grid():
+    text = plan_text("""
+        [grid]
+        machine = ["toy", "toy-heavy"]
+        [random]
+        samples = 50
+        seed = 3
+        "param.throttle" = { dist = "uniform", low = 0.4, high = 0.9 }
+        "set.site.goal_m" = { dist = "normal", mean = 5.0, std = 0.5 }
+        site = { dist = "choice", values = ["track", "long-track"] }
+    """)
+    pts = expand(parse_plan(text))
+    again = expand(parse_plan(text))
+    assert [p.values for p in pts] == [p.values for p in again]
+    assert len(pts) == 100
+    u = [p.values["param.throttle"] for p in pts]
+    assert all(0.4 <= x < 0.9 for x in u)
+    goals = [p.values["set.site.goal_m"] for p in pts[:50]]
+    mean = sum(goals) / 50
+    assert abs(mean - 5.0) < 4 * 0.5 / math.sqrt(50)  # the sample mean of N(5, 0.5), 4 sigma
+    assert {p.values["site"] for p in pts} == {"track", "long-track"}
+    # the same samples under each grid value
+    assert [p.values["param.throttle"] for p in pts[:50]] == [p.values["param.throttle"] for p in pts[50:]]
+    other_seed = expand(parse_plan(text.replace("seed = 3", "seed = 4")))
+    assert [p.values for p in other_seed] != [p.values for p in pts]
+
+
+def test_repeated_choice_points_are_one_run():
+    pts = expand(parse_plan(plan_text("""
+        [random]
+        samples = 20
+        machine = { dist = "choice", values = ["toy", "toy-heavy"] }
+    """)))
+    assert sorted(p.values["machine"] for p in pts) == ["toy", "toy-heavy"]
+
+
+def test_run_id_depends_on_axis_values_only():
+    assert run_id({"a": 1, "b": "x"}) == run_id({"b": "x", "a": 1})
+    assert run_id({"a": 1}) != run_id({"a": 2})
+    assert run_id({"a": 1.0}) != run_id({"a": 1.0000000001})
+    small = parse_plan(plan_text('[grid]\n"param.throttle" = [0.5, 1.0]\n'))
+    big = parse_plan(plan_text('[grid]\n"param.throttle" = [0.25, 0.5, 0.75, 1.0]\n'))
+    assert {p.run_id for p in expand(small)} <= {p.run_id for p in expand(big)}
+
+
+def test_a_plan_without_axes_is_one_run():
+    pts = expand(parse_plan(plan_text("cycles = 2\n")))
+    assert len(pts) == 1 and pts[0].values == {}
+
+
+@pytest.mark.parametrize(
+    "body, needle",
+    [
+        ('[grid]\nsed = [1, 2]\n', "field 'grid.sed': unknown axis 'sed' (did you mean 'seed'?)"),
+        ('[grid]\n"parm.x" = [1]\n', "unknown axis 'parm.x'"),
+        ('[grid]\n"param.x" = 3\n', "field 'grid.param.x': a grid axis takes a list"),
+        ('[grid]\n"param.x" = []\n', "has no values"),
+        ('[grid]\nseed = [1.5]\n', "'seed' takes integers"),
+        ('cycles = 0\n', "field 'cycles': Input should be greater than or equal to 1"),
+        ('cycels = 2\n', "field 'cycels': unknown setting (did you mean 'cycles'?)"),
+        ('[random]\nsamples = 4\n"param.x" = { dist = "uniform", low = 2, high = 1 }\n',
+         "field 'random.param.x': uniform needs low < high"),
+        ('[random]\nsamples = 4\n"param.x" = { dist = "normal", mean = 2 }\n',
+         "field 'random.param.x': dist 'normal' needs std"),
+        ('[random]\nsamples = 4\n"param.x" = { dist = "gauss", mean = 2, std = 1 }\n', "field 'random.param.x.dist'"),
+        ('[random]\nsamples = 4\n"param.x" = 3\n', "field 'random.param.x': a random axis is a table"),
+        ('[random]\nsamples = 0\n', "field 'random.samples'"),
+        ('[grid]\nmachine = ["toy"]\n[random]\nsamples = 2\nmachine = { dist = "choice", values = ["toy"] }\n',
+         "in both [grid] and [random]"),
+    ],
+)
+def test_bad_plans_name_the_file_and_the_key(body, needle):
+    with pytest.raises(ConfigError) as err:
+        parse_plan(plan_text(body), "study.toml")
+    text = str(err.value)
+    assert text.startswith("study.toml: error: ")
+    assert needle in text
+
+
+def test_toml_syntax_error_has_line_and_column(tmp_path):
+    from ruledsl.sweep import load_plan
+
+    p = tmp_path / "bad.toml"
+    p.write_text('plant = "lumped"\n[grid]\nmachine = ["a" "b"]\ncycles = 1\n')
+    with pytest.raises(ConfigError) as err:
+        load_plan(p)
+    assert (err.value.line, err.value.column) == (3, 16)
+    assert str(err.value).startswith(f"{p}:3:16: error: invalid TOML")
+    assert str(err.value).endswith('machine = ["a" "b"]\n                   ^')
+    p.write_text('plant = "lumped"\n[grid]\nmachine = ["a", \n')
+    with pytest.raises(ConfigError) as err:
+        load_plan(p)
+    assert err.value.line == 3
+    with pytest.raises(ConfigError, match="cannot read plan"):
+        load_plan(tmp_path / "missing.toml")
+
+
+def test_summary_columns_flatten_tables_and_keep_sweep_columns_free():
+    cols = summary_columns(
+        {"cycle_time_s": 30.0, "cycles": [{}, {}], "operability": {"lift": {"dose": 1.5, "reversals": 3}},
+         "machine": "medium", "wall_time_s": 2.0, "sets": {"a": "1"}},
+        ["machine"],
+    )
+    assert cols == {"cycle_time_s": 30.0, "n_cycles": 2, "operability.lift.dose": 1.5,
+                    "operability.lift.reversals": 3, "summary.machine": "medium", "summary.wall_time_s": 2.0}
+
+
+# ------------------------------------------------------------------------------------------------
+# Running
+
+
+PLAN = """
+    [params]
+    throttle = 1.0
+    [grid]
+    machine = ["toy", "toy-heavy"]
+    "param.throttle" = [0.5, 1.0]
+    "set.site.goal_m" = [2.0, 8.0]
+"""
+
+
+def sweep(tmp_path, body=PLAN, workers=2, **kw):
+    plan = parse_plan(plan_text(body), str(tmp_path / "plan.toml"))
+    with local_pool(workers) as handle:
+        rep = run_sweep(plan, str(tmp_path / "toy.rules"), tmp_path / "out", handle, runner=RUNNER, **kw)
+    return plan, rep
+
+
+def test_sweep_table_holds_every_run_with_hand_checked_kpis(tmp_path):
+    plan, rep = sweep(tmp_path)
+    assert (rep.total, rep.ran, rep.failed, rep.skipped) == (8, 8, 0, 0)
+    df = pd.read_parquet(tmp_path / "out" / "results.parquet")
+    assert list(df.columns[:8]) == ["run_id", "machine", "param.throttle", "set.site.goal_m",
+                                    "status", "error", "wall_time_s", "worker"]
+    assert list(df["run_id"]) == [p.run_id for p in expand(plan)]
+    assert (df["status"] == "ok").all() and df["error"].isna().all()
+    for row in df.itertuples(index=False):
+        mass = 2000.0 if row.machine == "toy-heavy" else 1000.0
+        u, goal = row._2, row._3
+        t = hand_time(mass, 2000.0, goal, u)
+        assert t <= row.cycle_time_s < t + H + 1e-9  # the first grid step at or past the goal
+        # work done = kinetic energy at the end (exact integration of constant force)
+        assert row.energy_kJ * 1e3 == pytest.approx(0.5 * mass * row.final_speed_m_s**2, rel=1e-9)
+        assert row.fuel_g == pytest.approx(row.energy_kJ * 1e3 / (ETA * LHV) * 1e3, rel=1e-12)
+        summary = json.loads((tmp_path / "out" / "runs" / row.run_id / "summary.json").read_text())
+        assert summary["cycle_time_s"] == row.cycle_time_s
+    # the plant is built once per worker process and reused for every run there
+    assert (df["plant_builds"] == 1).all()
+    assert df["worker"].nunique() <= 2
+    assert not (tmp_path / "out" / "runs" / df["run_id"][0] / "timeseries.parquet").exists()
+
+
+def test_keep_timeseries_keeps_them(tmp_path):
+    sweep(tmp_path, '[grid]\n"param.throttle" = [1.0]\n', workers=1, keep_timeseries=True)
+    (run,) = (tmp_path / "out" / "runs").iterdir()
+    ts = pd.read_parquet(run / "timeseries.parquet")
+    assert len(ts) > 10 and "power" in ts
+
+
+def test_a_failing_run_records_its_error_and_the_sweep_goes_on(tmp_path):
+    body = '[grid]\n"param.crash" = [0, 1]\n"param.time_limit_s" = [0.5, 60.0]\n"set.site.goal_m" = [3.0]\n'
+    _, rep = sweep(tmp_path, body)
+    df = pd.read_parquet(tmp_path / "out" / "results.parquet").set_index(["param.crash", "param.time_limit_s"])
+    assert rep.ran == 4 and rep.failed == 3
+    assert df.loc[(0, 60.0), "status"] == "ok"
+    assert df.loc[(0, 0.5), "status"] == "failed"  # ran and failed: its summary says why
+    assert "did not reach the goal in 0.5 s" in df.loc[(0, 0.5), "error"]
+    for limit in (0.5, 60.0):  # raised: the exception is recorded, no KPIs
+        assert df.loc[(1, limit), "status"] == "failed"
+        assert "RuntimeError: the toy was asked to crash" in df.loc[(1, limit), "error"]
+        assert math.isnan(df.loc[(1, limit), "cycle_time_s"])
+
+
+def test_a_bad_machine_is_a_failed_run_with_the_config_error(tmp_path):
+    sweep(tmp_path, '[grid]\nmachine = ["toy", "no-such-toy"]\n', workers=1)
+    df = pd.read_parquet(tmp_path / "out" / "results.parquet").set_index("machine")
+    assert df.loc["toy", "status"] == "ok"
+    assert "unknown machine 'no-such-toy'" in df.loc["no-such-toy", "error"]
+
+
+def test_resume_skips_finished_runs_and_a_grown_plan_runs_only_new_points(tmp_path):
+    sweep(tmp_path)
+    _, again = sweep(tmp_path)
+    assert (again.skipped, again.ran) == (8, 0)
+    grown = PLAN.replace('"param.throttle" = [0.5, 1.0]', '"param.throttle" = [0.5, 0.75, 1.0]')
+    _, more = sweep(tmp_path, grown)
+    assert (more.total, more.skipped, more.ran) == (12, 8, 4)
+    df = pd.read_parquet(tmp_path / "out" / "results.parquet")
+    assert len(df) == 12 and (df["status"] == "ok").all()
+
+
+def test_failed_runs_are_kept_unless_retried(tmp_path):
+    body = '[grid]\n"param.time_limit_s" = [0.5, 60.0]\n"set.site.goal_m" = [3.0]\n'
+    sweep(tmp_path, body)
+    _, rep = sweep(tmp_path, body)
+    assert rep.ran == 0
+    _, rep = sweep(tmp_path, body, retry_failed=True)
+    assert (rep.ran, rep.failed) == (1, 1)
+
+
+def test_changed_fixed_settings_refuse_to_mix_results(tmp_path):
+    sweep(tmp_path, PLAN)
+    with pytest.raises(ConfigError, match=r"other fixed settings \(cycles differ\)"):
+        sweep(tmp_path, "cycles = 2\n" + PLAN)
+
+
+def test_a_journal_cut_short_by_a_kill_is_read_up_to_the_cut(tmp_path):
+    plan, _ = sweep(tmp_path)
+    journal = tmp_path / "out" / "results.jsonl"
+    lines = journal.read_text().splitlines(keepends=True)
+    journal.write_text("".join(lines[:5]) + lines[5][: len(lines[5]) // 2])
+    store = ResultStore(tmp_path / "out", plan, expand(plan), plan.fingerprint(str(tmp_path / "toy.rules")))
+    assert len(store.finished()) == 5
+
+
+DRIVER = """
+import sys
+from ruledsl.executors import local_pool
+from ruledsl.sweep import load_plan, run_sweep
+if __name__ == "__main__":
+    plan = load_plan(sys.argv[1])
+    with local_pool(2) as h:
+        run_sweep(plan, "toy.rules", sys.argv[2], h, runner="tests.studies_toy:toy_run", parquet_every_s=0)
+"""
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL])
+def test_an_interrupted_sweep_keeps_what_finished_and_resumes(tmp_path, sig):
+    (tmp_path / "driver.py").write_text(DRIVER)
+    plan_file = tmp_path / "plan.toml"
+    plan_file.write_text(plan_text('[params]\nsleep_s = 0.25\n[grid]\n"param.throttle" = [0.2, 0.3, 0.4, 0.5, '
+                                   '0.6, 0.7, 0.8, 0.9, 1.0]\n"set.site.goal_m" = [1.0, 2.0]\n'))
+    out = tmp_path / "out"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen([sys.executable, str(tmp_path / "driver.py"), str(plan_file), str(out)],
+                            cwd=tmp_path, env=env, start_new_session=True)
+    journal = out / "results.jsonl"
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and (not journal.exists() or len(journal.read_text().splitlines()) < 3):
+        time.sleep(0.05)
+    os.killpg(proc.pid, sig)  # the whole group, as a terminal's Ctrl-C (or a kill of the job)
+    proc.wait(20)
+    done = len(journal.read_text().splitlines())
+    assert 3 <= done < 18
+    if sig == signal.SIGINT:  # Ctrl-C writes the table before leaving
+        assert len(pd.read_parquet(out / "results.parquet")) >= 3
+    plan = parse_plan(plan_file.read_text())
+    with local_pool(2) as handle:
+        rep = run_sweep(plan, "toy.rules", out, handle, runner=RUNNER)
+    assert rep.skipped >= done and rep.skipped + rep.ran == 18 and rep.failed == 0
+    df = pd.read_parquet(out / "results.parquet")
+    assert len(df) == 18 and (df["status"] == "ok").all()
