@@ -54,14 +54,15 @@ COLORS = {
 def _title(what: str, summary: dict) -> str:
     """``what``, then a line naming the run's ruleset, machine and plant, then its failure if it failed."""
     bits = []
-    for key in ("ruleset", "machine", "plant"):
-        v = summary.get(key) if isinstance(summary, dict) else None
+    summary = summary if isinstance(summary, dict) else {}
+    ruleset = summary.get("ruleset_name") or (Path(summary["ruleset"]).stem if summary.get("ruleset") else None)
+    for key, v in (("ruleset", ruleset), ("machine", summary.get("machine")), ("plant", summary.get("plant"))):
         if isinstance(v, dict):
             v = v.get("name")
         if isinstance(v, str) and v:
-            bits.append(f"{key} {Path(v).stem if key == 'ruleset' else v}")
+            bits.append(f"{key} '{v}'" if key == "ruleset" else f"{key} {v}")
     title = what + (f"\n{', '.join(bits)}" if bits else "")
-    if isinstance(summary, dict) and summary.get("completed") is False:
+    if summary.get("completed") is False:
         reason = summary.get("failure") or "unknown reason"
         title += f"\nrun did not complete: {str(reason)[:100]}"
     return title
