@@ -1,0 +1,57 @@
+"""The public API of the language: load a rule file, evaluate a phase or a rule, run its examples.
+
+    >>> import ruledsl
+    >>> op = ruledsl.load("rulesets/short_loading_cycle.rules").operator()
+    >>> inputs = op.step(0.0, signals)          # doctest: +SKIP
+
+``load`` is the whole front half of the pipeline (parse, check against the plant's spec,
+compile); the result is a :class:`~ruledsl.operator.CompiledRuleset`, from which
+``.operator(params)`` and ``.batch(n, params)`` make runnable operators.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+
+from .compile import compile_ruleset
+from .examples import ExampleResult, evaluate, run_examples
+from .operator import BatchOperator, CompiledRuleset, Operator
+from .plant import PlantSpec, load_plant
+
+__all__ = ["BatchOperator", "CompiledRuleset", "ExampleResult", "Operator", "evaluate", "load", "run_examples"]
+
+
+def resolve_spec(plant: str | PlantSpec) -> PlantSpec:
+    """A PlantSpec as given, or the spec of the plant registered under that name."""
+    if isinstance(plant, PlantSpec):
+        return plant
+    factory = load_plant(plant)
+    spec = getattr(factory, "spec", None)
+    if not isinstance(spec, PlantSpec):
+        spec = factory().spec
+    return spec
+
+
+def load(
+    path_or_text: str | os.PathLike,
+    *,
+    plant: str | PlantSpec = "lumped",
+    params: Mapping[str, float] | None = None,
+) -> CompiledRuleset:
+    """Parse, check and compile a rule file (a path) or rule text (a str containing a newline).
+
+    ``plant`` names a registered plant (or is its spec): the ruleset is checked against the
+    signals and inputs it offers.  ``params`` overrides param defaults (SI values).  Errors are
+    :class:`~ruledsl.errors.DslSyntaxError`, :class:`~ruledsl.errors.CheckError` (with file,
+    line and column) or :class:`~ruledsl.errors.ConfigError` (an unknown param).
+    """
+    from .check import check
+    from .syntax import parse_file, parse_text
+
+    if isinstance(path_or_text, str) and "\n" in path_or_text:
+        ruleset = parse_text(path_or_text, "<text>")
+    else:
+        ruleset = parse_file(os.fspath(path_or_text))
+    checked = check(ruleset, resolve_spec(plant))
+    return compile_ruleset(checked).with_params(params)
