@@ -1,0 +1,116 @@
+"""``ruledsl compare``: one ruleset on several machines, the comparison files, the load-duty figure.
+
+The machines are toy carts (``tests.studies_toy``): the time to push a cart over a distance d with
+force F is ``sqrt(2 d m / F)``, so doubling the mass makes the cycle sqrt(2) times longer and the
+work to the goal (F d) the same.  Those are the changes the comparison must report.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pandas as pd
+import pytest
+
+from plants.machine import Engine
+from plants.report_compare import RAD_S_TO_RPM, draw_comparison, full_load_torque, load_duty
+from ruledsl.compare import compare, comparison_markdown, kpi_table, machine_labels
+from ruledsl.errors import ConfigError, UsageError
+
+TOY = "tests.studies_toy:ToyPlant"
+RUNNER = "tests.studies_toy:toy_run"
+
+
+def run_compare(tmp_path, machines, **kw):
+    return compare(str(tmp_path / "toy.rules"), machines, tmp_path / "cmp", plant=TOY, runner=RUNNER, **kw)
+
+
+def test_compare_reports_the_hand_calculated_changes(tmp_path):
+    listing = run_compare(tmp_path, ["toy", "toy-heavy"], sets={"site.goal_m": "10.0"})
+    out = tmp_path / "cmp"
+    assert json.loads((out / "comparison.json").read_text()) == json.loads(json.dumps(listing))
+    light, heavy = listing
+    assert (light["name"], heavy["name"]) == ("toy", "toy-heavy")
+    assert light["machine_ref"] == "toy" and light["completed"] and heavy["completed"]
+    # the time to the goal scales with sqrt(mass) (to within one 20 ms step), the work does not
+    ratio = heavy["cycle_time_s"] / light["cycle_time_s"]
+    assert ratio == pytest.approx(math.sqrt(2.0), abs=0.02 / light["cycle_time_s"] * 2)
+    assert heavy["energy_kJ"] == pytest.approx(light["energy_kJ"], rel=0.02)
+    md = (out / "comparison.md").read_text()
+    change = (heavy["cycle_time_s"] - light["cycle_time_s"]) / light["cycle_time_s"] * 100
+    row = next(line for line in md.splitlines() if line.startswith("| cycle_time_s |"))
+    assert row.endswith(f"| {change:+.1f} % |")
+    assert "| KPI | toy | toy-heavy | toy-heavy vs toy |" in md
+    for name in ("toy", "toy-heavy"):
+        assert json.loads((out / "runs" / name / "summary.json").read_text())["machine"] == name
+        assert (out / "runs" / name / "timeseries.parquet").exists()
+    assert (out / "kpi_bars.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_misspelt_machine_stops_before_anything_runs(tmp_path):
+    with pytest.raises(ConfigError, match="unknown machine 'toy-hevy'"):
+        run_compare(tmp_path, ["toy", "toy-hevy"])
+    assert not (tmp_path / "cmp").exists()
+
+
+def test_compare_needs_two_machines(tmp_path):
+    with pytest.raises(UsageError, match="at least two"):
+        run_compare(tmp_path, ["toy"])
+
+
+def test_a_failed_run_stays_in_the_comparison(tmp_path):
+    listing = run_compare(tmp_path, ["toy", "toy-heavy"], params={"time_limit_s": "3.0"},
+                          sets={"site.goal_m": "10.0"})
+    # light: sqrt(2*10*1000/2000) = 3.16 s > 3 s limit as well; both fail with the reason
+    assert [r["completed"] for r in listing] == [False, False]
+    md = (tmp_path / "cmp" / "comparison.md").read_text()
+    assert "**failed**: the cart did not reach the goal in 3.0 s" in md
+
+
+def test_machine_labels_are_short_and_unique():
+    assert machine_labels(["medium", "a/mine.toml", "b/mine.toml", "medium"]) == [
+        "medium", "mine", "mine-2", "medium-2"]
+
+
+def test_kpi_table_orders_kpis_adds_fuel_per_tonne_and_skips_run_facts():
+    table = kpi_table({
+        "A": {"seed": 1, "fuel_g": 100.0, "payload_kg": 5000.0, "cycle_time_s": 30.0, "completed": True,
+              "operability": {"lift": {"dose": 2.0}}, "params": {"x": 1.0}},
+        "B": {"seed": 1, "fuel_g": 120.0, "payload_kg": 4000.0, "cycle_time_s": 33.0, "completed": True},
+    })
+    assert list(table) == ["cycle_time_s", "payload_kg", "fuel_g", "fuel_g_per_t", "operability.lift.dose"]
+    assert table["fuel_g_per_t"] == {"A": 20.0, "B": 30.0}
+    assert table["operability.lift.dose"] == {"A": 2.0, "B": None}
+    md = comparison_markdown({"A": {"completed": True, "fuel_g": 100.0}, "B": {"completed": True, "fuel_g": 0.0}},
+                             {"A": "a", "B": "b"}, "r.rules")
+    assert "| fuel_g | 100.0 | 0 | -100.0 % |" in md
+
+
+# ------------------------------------------------------------------------------------------------
+# The wheel-loader comparison figures
+
+
+def test_load_duty_normalises_by_the_full_load_curve():
+    e = Engine()  # full load 1050 N m at 1400 rpm, 930 at 1800, 0 at 2100 (high idle)
+    assert full_load_torque(e, [1400.0, 1500.0])[0] == pytest.approx(1050.0)
+    assert full_load_torque(e, [1500.0])[0] == pytest.approx((1050.0 + 1020.0) / 2)
+    w = [1400 / RAD_S_TO_RPM, 1800 / RAD_S_TO_RPM, 2100 / RAD_S_TO_RPM, 1500 / RAD_S_TO_RPM]
+    df = pd.DataFrame({"engine_speed": w, "engine_torque": [525.0, 930.0, 10.0, -103.5]})
+    rpm, norm, dropped = load_duty(df, e)
+    assert dropped == 1  # at high idle the full-load torque is 0: no ratio
+    assert rpm == pytest.approx([1400.0, 1800.0, 1500.0])
+    assert norm == pytest.approx([0.5, 1.0, -0.1])  # -103.5 / 1035 (engine braking)
+
+
+def test_draw_comparison_writes_both_figures(tmp_path):
+    def frame(rpm0):
+        rpm = [rpm0 + 10 * k for k in range(60)]
+        return pd.DataFrame({"engine_speed": [r / RAD_S_TO_RPM for r in rpm],
+                             "engine_torque": [0.8 * full_load_torque(Engine(), [r])[0] for r in rpm]})
+
+    paths = draw_comparison({"medium": frame(1000), "weak": frame(1300)}, {"medium": {}, "weak": {}}, tmp_path,
+                            machines={})
+    assert [p.name for p in paths] == ["load_duty_compare.png", "engine_speed_hist.png"]
+    for p in paths:
+        assert p.read_bytes()[:4] == b"\x89PNG" and p.stat().st_size > 5000
