@@ -109,6 +109,9 @@ def _time_axes_decor(axes: Any, df: Any, t: Any, h: float) -> None:
 def _dig_windows(df: Any, h: float) -> list[tuple[int, int, int, int, int, bool]]:
     """Per cycle with a dig: ``(cycle, lo, hi, first_in, last_in, left)`` row positions in ``df``.
 
+    ``cycle`` counts the run's cycles from 1 in the order they appear, whatever the runner's own
+    numbering (0- or 1-based) of the ``cycle`` column is.
+
     ``lo:hi`` is the shown window (``DIG_LEAD_S`` before the entry to ``DIG_TAIL_S`` after the exit),
     ``first_in`` / ``last_in`` the first and last rows with the edge in the pile.
     """
@@ -116,7 +119,7 @@ def _dig_windows(df: Any, h: float) -> list[tuple[int, int, int, int, int, bool]
 
     cyc = _cycles(df)
     out = []
-    for c in sorted(set(cyc.tolist())):
+    for ordinal, c in enumerate(sorted(set(cyc.tolist())), start=1):
         pos = np.flatnonzero(cyc == c)
         sub = df.iloc[pos]
         win = fill_window(sub, h)
@@ -126,7 +129,7 @@ def _dig_windows(df: Any, h: float) -> list[tuple[int, int, int, int, int, bool]
         lead, tail = round(DIG_LEAD_S / h), round(DIG_TAIL_S / h)
         lo = pos[max(0, first - lead)]
         hi = pos[min(len(pos) - 1, last + tail)] + 1
-        out.append((c, int(lo), int(hi), int(pos[first]), int(pos[last]), left))
+        out.append((ordinal, int(lo), int(hi), int(pos[first]), int(pos[last]), left))
     return out
 
 
@@ -188,8 +191,8 @@ def _bucket_filling(df: Any, summary: dict, path: Path, *, machine: Any, site: A
         ex, ey = ex_all[lo:hi], ey_all[lo:hi]
         cmap = fg.pyplot().get_cmap("tab10")
         for k, (c, a, b, *_) in enumerate(windows[1:], start=1):
-            top.plot(ex_all[a:b], ey_all[a:b], color=cmap(k % 10), lw=0.9, alpha=0.7, label=f"cycle {c + 1}")
-        top.plot(ex, ey, color="black", lw=1.6, zorder=3, label=f"cutting edge, cycle {c0 + 1}")
+            top.plot(ex_all[a:b], ey_all[a:b], color=cmap(k % 10), lw=0.9, alpha=0.7, label=f"cycle {c}")
+        top.plot(ex, ey, color="black", lw=1.6, zorder=3, label=f"cutting edge, cycle {c0}")
         i_in = first_in - lo
         top.plot(ex[i_in], ey[i_in], "o", color="tab:green", ms=6, zorder=6, label="enters the pile")
         if left:
