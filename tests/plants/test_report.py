@@ -308,3 +308,13 @@ def test_a_failing_figure_does_not_stop_the_others(tmp_path):
     assert (tmp_path / "bucket_filling.png").exists() and (tmp_path / "operator_inputs.png").exists()
     assert not (tmp_path / "load_duty.png").exists()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+def test_a_cycle_cut_out_of_a_longer_run_keeps_its_positions():
+    # the runner hands over df.iloc[start:stop]: the index starts mid-run, positions must not matter
+    n = 300
+    run = frame(n, edge_in_pile=_inside(n, (200, 250)), payload_mass=np.arange(n) * 10.0)
+    out = kpis(run.iloc[150:])
+    assert out["fill_start_s"] == pytest.approx(4.0)
+    assert out["fill_time_s"] == pytest.approx(1.0)
+    assert out["payload_at_exit_kg"] == pytest.approx(2500.0)
