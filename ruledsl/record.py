@@ -3,7 +3,8 @@
 :class:`Recorder` keeps one row per operator step in plain Python lists (cheap to append, no pandas
 on the per-step path) and turns them into a pandas DataFrame at the end: ``t``, ``phase``,
 ``cycle``, every input, every signal and telemetry channel in spec order, then ``op.<let>`` for
-the operator's named values.  Numbers are float64 (bools as 0.0 / 1.0); ``phase`` and discrete
+the operator's named values.  A let belongs to a phase, so a let column holds NaN in the rows of
+phases that do not have it; let columns appear in the order they are first seen (or as given).  Numbers are float64 (bools as 0.0 / 1.0); ``phase`` and discrete
 inputs (``gear``) are strings.
 
 Writers replace their target atomically: they write a temporary file in the same directory and
@@ -31,12 +32,16 @@ class Recorder:
         self.continuous = [i.name for i in inputs if getattr(i, "choices", None) is None]
         self.input_order = [i.name for i in inputs]
         self.signal_names = [s.name for s in signals]
-        self.lets = list(lets)
         self.t: list[float] = []
         self.phase: list[str] = []
         self.cycle: list[int] = []
-        self._num: list[list[float]] = []  # continuous inputs + signals + lets, per row
+        self._num: list[list[float]] = []  # continuous inputs + signals, per row
         self._disc: list[list[str]] = []
+        self._lets: dict[str, list[float]] = {name: [] for name in lets}
+
+    @property
+    def lets(self) -> list[str]:
+        return list(self._lets)
 
     def __len__(self) -> int:
         return len(self.t)
@@ -55,9 +60,14 @@ class Recorder:
         row = [float(inputs[n]) for n in self.continuous]
         get = observation.get
         row.extend([float(get(n, nan)) for n in self.signal_names])
-        if self.lets:
-            vals = values or {}
-            row.extend([_num(vals.get(n, nan)) for n in self.lets])
+        lets = self._lets
+        n = len(self.t)
+        if values:
+            for name in values:
+                if name not in lets:
+                    lets[name] = [nan] * n
+        for name, col in lets.items():
+            col.append(_num(values.get(name, nan)) if values else nan)
         self.t.append(t)
         self.phase.append(phase)
         self.cycle.append(cycle)
@@ -70,8 +80,9 @@ class Recorder:
 
     def column(self, name: str) -> list[float]:
         """One continuous input, signal or let (``op.NAME``) as a list, without building a frame."""
-        order = [*self.continuous, *self.signal_names, *(f"op.{n}" for n in self.lets)]
-        j = order.index(name)
+        if name.startswith("op.") and name[3:] in self._lets:
+            return list(self._lets[name[3:]])
+        j = [*self.continuous, *self.signal_names].index(name)
         return [row[j] for row in self._num]
 
     def frame(self):
@@ -81,7 +92,7 @@ class Recorder:
 
         n_cont = len(self.continuous)
         n_sig = len(self.signal_names)
-        width = n_cont + n_sig + len(self.lets)
+        width = n_cont + n_sig
         num = np.array(self._num, dtype=float).reshape(len(self.t), width)
         data: dict[str, Any] = {
             "t": np.array(self.t, dtype=float),
@@ -98,8 +109,8 @@ class Recorder:
                 data[name] = pd.Series([r[j] for r in self._disc], dtype=object)
         for j, name in enumerate(self.signal_names):
             data[name] = num[:, n_cont + j]
-        for j, name in enumerate(self.lets):
-            data[f"op.{name}"] = num[:, n_cont + n_sig + j]
+        for name, col in self._lets.items():
+            data[f"op.{name}"] = np.array(col, dtype=float)
         return pd.DataFrame(data, columns=self.columns())
 
 

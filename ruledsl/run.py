@@ -251,7 +251,7 @@ def _simulate(plant, op, machine, site, spec: RunSpec, progress) -> tuple[Record
                 u[name] = raw.get(name, neutral)
             values = getattr(op, "values", None)
             if rec is None:
-                rec = Recorder(pspec.inputs, pspec.signals, list(values or ()))
+                rec = Recorder(pspec.inputs, pspec.signals, _let_names(op, values))
             rec.add(t, phase, cyc.number, u, obs, values)
             n_rows += 1
             cyc.counts[phase] = cyc.counts.get(phase, 0) + 1
@@ -296,6 +296,20 @@ def _simulate(plant, op, machine, site, spec: RunSpec, progress) -> tuple[Record
     if last is not None and last.end_k is None:
         _close(last, st.k, _rows_of(last), completed=False)
     return rec, st
+
+
+def _let_names(op: Any, values: Any) -> list[str]:
+    """Every let of every phase, when the compiled ruleset tells (else those of the first step)."""
+    names: list[str] = []
+    per_phase = getattr(getattr(op, "compiled", None), "let_names", None)
+    for group in per_phase or ():
+        for name in group:
+            if name not in names:
+                names.append(name)
+    for name in values or ():
+        if name not in names:
+            names.append(name)
+    return names
 
 
 def _rows_of(c: _Cycle) -> int:

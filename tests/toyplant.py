@@ -24,7 +24,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from ruledsl.errors import PlantError
 from ruledsl.plant import Input, PlantSpec, Signal, StepResult, validate_inputs, validate_step
 
-__all__ = ["ToyMachine", "ToySite", "ToyPlant", "toy_kpis", "toy_figures", "FakeRuleset", "FakeOperator"]
+__all__ = ["FakeOperator", "FakeRuleset", "ToyMachine", "ToyPlant", "ToySite", "toy_figures", "toy_kpis"]
 
 
 class ToyMachine(BaseModel):
@@ -151,7 +151,7 @@ def toy_kpis(df_cycle, *, machine, site, rate):
         "distance_m": float(df_cycle["position"].iloc[-1] - df_cycle["position"].iloc[0]) if len(df_cycle) else None,
         "fuel_g": float(df_cycle["fuel_rate"].sum() * h * 1000.0),
         "rows": len(df_cycle),
-        "cycle_numbers": sorted(set(int(c) for c in df_cycle["cycle"])),
+        "cycle_numbers": sorted({int(c) for c in df_cycle["cycle"]}),
         "payload_kg": None,
     }
 
@@ -190,7 +190,7 @@ class FakeOperator:
         self.steps += 1
         if not self.started:
             self.started, self.entry = True, t
-        name, dur = self.phases[self.index]
+        _name, dur = self.phases[self.index]
         if not self.final and dur is not None and t - self.entry >= dur - 1e-9:
             if self.index + 1 == len(self.phases) and self.final_phase is not None:
                 self.final = True
