@@ -1,0 +1,437 @@
+"""One episode of the planar plant: sub-stepping, lanes, accounting, failure checks and signals.
+
+Per operator step the simulation sub-steps pymunk at ``dt`` (the step ``h`` is split into equal
+sub-steps no longer than ``dt``), with the power train advanced and the actuators set before every
+sub-step.  After the sub-steps it reads every particle once with the batch API and
+
+* moves the payload between lanes (see :mod:`plants.planar_world`): into ``CARRIED`` when the
+  machine turns off the dig axis, back into the pile lane when it returns;
+* counts particles that fall out of the bucket over the truck as delivered (they leave the world),
+  and particles that fall out elsewhere on the haul road as spilled (they stay);
+* checks for failures: a non-finite state, a tipped machine, a particle faster than the physical
+  bound or outside the world, a jammed bucket (an actuator at its force cap, not moving, not at a
+  stop, for ``jam_time``) and a stuck machine (throttle and gear in, no motion, for ``stuck_time``);
+* computes the signals of ``plants.contract`` from the machine and the pile's surface profile.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ruledsl.plant import StepResult
+
+from .contract import SIGNALS
+from .planar_drive import Powertrain
+from .planar_machine import Loader
+from .planar_pile import build_pile, pile_params, surface_profile
+from .planar_topview import Geometry, TopView, wrap
+from .planar_world import WORLD_MAX_X, WORLD_MIN_X, World
+
+__all__ = ["Simulation"]
+
+SENSED = [s.name for s in SIGNALS if s.sensed]
+TELEMETRY = [s.name for s in SIGNALS if not s.sensed]
+BIN = 0.1  # surface profile bin width, m
+LANE_OUT_DEG, LANE_OUT_Y = 12.0, 1.0  # leave the dig axis: heading or offset beyond these
+LANE_IN_DEG, LANE_IN_Y = 6.0, 0.5  # come back onto it: both within these
+V_BOUND = 15.0  # m/s: free fall from 5 m is 9.9 m/s, plus the machine's top speed in F1 (1.9 m/s)
+STOP_TOL = math.radians(1.5)
+
+
+class Simulation:
+    def __init__(self, machine, site, *, seed: int, animate: bool, particles: int | None, dt: float,
+                 iterations: int, sleep: bool, use_cache: bool, frame_interval: float, jam_time: float,
+                 stuck_time: float):
+        self.machine, self.site = machine, site
+        self.dt = dt
+        self.jam_time, self.stuck_time = jam_time, stuck_time
+        self.animate, self.frame_interval = animate, frame_interval
+        pp = pile_params(site, machine, seed=seed, dt=dt, iterations=iterations, slop=0.002, particles=particles)
+        self.pile = build_pile(pp, use_cache=use_cache)
+        world = World(pp, back_wall_x=self.pile.back_wall_x, sleep_time=0.5 if sleep else None)
+        world.add_particles(self.pile.pos, self.pile.vel, self.pile.radius, self.pile.mass)
+        self.world = world
+        self.toe0 = float(pp.toe_x)
+        # the machine starts with its cutting edge at the site's start (world x = 0)
+        self.loader = Loader(world.space, machine, site, front_axle_x=0.0)
+        ex0 = self.loader.edge()[0]
+        self.loader.translate(-ex0)
+        self.top = TopView(machine, x0=-ex0)
+        self.geom = Geometry.of(site, self.toe0)
+        self.drive = Powertrain(machine)
+        self.t = 0.0
+        self.k = 0
+        self.haul = False
+        self.delivered = 0.0
+        self.delivered_n = 0
+        self.spilled_n = 0
+        self.jam = {"lift": 0.0, "tilt": 0.0}
+        self.stuck = 0.0
+        self.max_depth = 0.0
+        self.snapshot = None
+        self.frames: list[dict] = []
+        self.next_frame = 0.0
+        self.vmax_seen = 0.0
+        self._bvx = 0.0
+        self._bvy = 0.0
+        self.inputs = {"throttle": 0.0, "brake": 0.0, "steer": 0.0, "lift": 0.0, "tilt": 0.0, "gear": "N"}
+        self._lift_tq = self._tilt_tq = 0.0
+        self._wheel_torque = 0.0
+        self._dig = 0.0
+        self.total_mass = float(np.sum(self.pile.mass))
+        self._read()
+        self._record(force=True)
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, inputs, h: float) -> StepResult:
+        d = self.drive
+        ld = self.loader
+        self.inputs = dict(inputs)
+        d.select(str(inputs["gear"]))
+        throttle = float(inputs["throttle"])
+        brake = float(inputs["brake"])
+        lift = float(inputs["lift"])
+        tilt = float(inputs["tilt"])
+        n = max(1, math.ceil(h / self.dt - 1e-9))
+        dts = h / n
+        m_total = ld.mass
+        roll = float(self.machine.tyres.rolling_resistance) * m_total * 9.81 * ld.R
+        brake_max = float(self.machine.brakes.max_torque_Nm)
+        space = self.world.space
+        for _ in range(n):
+            w = ld.wheel_speed()
+            out = d.advance(dts, throttle, lift, tilt, w, self._lift_tq, self._tilt_tq,
+                            ld.arm.angular_velocity, ld.bucket.angular_velocity)
+            ld.set_gear_ratio(d.ratio())
+            roll_t = -roll * max(-1.0, min(1.0, w / 0.2))
+            ld.apply(out.wheel_torque, brake * brake_max, roll_t, out.lift_rate, out.tilt_rate,
+                     out.lift_torque_cap, out.tilt_torque_cap)
+            self._wheel_torque = out.wheel_torque
+            self._caps = (out.lift_torque_cap, out.tilt_torque_cap)
+            self._rates = (out.lift_rate, out.tilt_rate)
+            space.step(dts)
+            self._lift_tq = ld.lift_motor.impulse / dts
+            self._tilt_tq = ld.tilt_motor.impulse / dts
+        self._dig = self._digging_force(dts)
+        self.k += 1
+        self.t = self.k * h if abs(self.k * h - (self.t + h)) < 1e-9 else self.t + h
+        v = self._speed()
+        self.top.advance(v, float(inputs["steer"]), h)
+        self._read()
+        reason = self._check(h, throttle, lift, tilt)
+        self._lanes()
+        self._record()
+        r = self.observe()
+        if reason is not None:
+            r.status = "failed"
+            r.reason = reason
+        return r
+
+    def _speed(self) -> float:
+        c = self.loader.chassis
+        return c.velocity.x * math.cos(c.angle) + c.velocity.y * math.sin(c.angle)
+
+    def _read(self) -> None:
+        pos, vel = self.world.particle_state()
+        self.pos, self.vel = pos, vel
+        w = self.world
+        inb = self.loader.in_bucket(pos) & w.alive
+        self.inb = inb
+        # material riding on the machine (in or on the bucket, on the arm) is not the pile's surface
+        pile = w.alive & (w.lane == 0) & ~self.loader.on_machine(pos)
+        x_lo = min(self.toe0 - 6.0, self.loader.edge()[0] - 1.0)
+        self.prof_x0 = x_lo
+        prof = surface_profile(pos[pile], w.radius[pile], x_lo, w.back_wall_x + 0.6, BIN)
+        # a 3-bin running max bridges the gaps between particle tops
+        p = prof.copy()
+        p[1:] = np.maximum(p[1:], prof[:-1])
+        p[:-1] = np.maximum(p[:-1], prof[1:])
+        self.prof = p
+        above = np.nonzero(p > 0.2)[0]
+        self.toe = x_lo + BIN * float(above[0]) if above.size else w.back_wall_x
+
+    def _height_at(self, x: float) -> float:
+        i = math.floor((x - self.prof_x0) / BIN)
+        if 0 <= i < self.prof.shape[0]:
+            return float(self.prof[i])
+        return 0.0
+
+    def _slope_at(self, x: float) -> float:
+        x_a = max(x, self.toe)
+        i0 = math.floor((x_a - self.prof_x0) / BIN)
+        i1 = i0 + round(1.2 / BIN)
+        i0, i1 = max(i0, 0), min(i1, self.prof.shape[0])
+        if i1 - i0 < 3:
+            return 0.0
+        ys = self.prof[i0:i1]
+        xs = np.arange(i0, i1) * BIN
+        mask = ys > 0.05
+        if mask.sum() < 3:
+            return 0.0
+        xs, ys = xs[mask], ys[mask]
+        xm = xs - xs.mean()
+        den = float(np.dot(xm, xm))
+        k = float(np.dot(xm, ys - ys.mean())) / den if den > 0 else 0.0
+        return min(max(math.atan(k), 0.0), math.pi / 2)
+
+    def _digging_force(self, dts: float) -> float:
+        """Horizontal push of the particles on the bucket (+ resists forward motion), from the
+        contact impulses of the last sub-step."""
+        import pymunk.batch as pb
+
+        buf = getattr(self, "_abuf", None)
+        if buf is None:
+            buf = self._abuf = pb.Buffer()
+        buf.clear()
+        pb.get_space_arbiters(self.world.space, pb.ArbiterFields.BODY_A_ID | pb.ArbiterFields.BODY_B_ID
+                              | pb.ArbiterFields.TOTAL_IMPULSE, buf)
+        ids = np.frombuffer(buf.int_buf(), dtype=np.uintp).reshape(-1, 2)
+        if ids.shape[0] == 0:
+            return 0.0
+        imp = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, 2)
+        bid = self.loader.bucket.id
+        part_a = np.isin(ids[:, 0].astype(np.int64), self.world._id_sorted)
+        part_b = np.isin(ids[:, 1].astype(np.int64), self.world._id_sorted)
+        on_a = (ids[:, 0] == bid) & part_b  # only particle contacts: not the ground under the edge
+        on_b = (ids[:, 1] == bid) & part_a
+        # total_impulse is applied to body a with a minus sign in Chipmunk's convention for b
+        fx = float(np.sum(imp[on_b, 0]) - np.sum(imp[on_a, 0])) / dts
+        return fx
+
+    # ------------------------------------------------------------------ lanes and accounting
+    def _lanes(self) -> None:
+        w = self.world
+        ld = self.loader
+        psi = abs(math.degrees(self.top.psi))
+        off = abs(self.top.y)
+        ex = ld.edge()[0]
+        if not self.haul:
+            if (psi > LANE_OUT_DEG or off > LANE_OUT_Y) and ex < self.toe - 0.3:
+                self.haul = True
+                ld.set_lane(True)
+                for i in np.nonzero(self.inb & (w.lane == 0))[0]:
+                    w.set_lane(int(i), 1)
+        else:
+            if psi < LANE_IN_DEG and off < LANE_IN_Y:
+                # back on the dig axis: put the side view where the top view says the machine is
+                dx = self.top.x - ld.chassis.position.x
+                ld.translate(dx)
+                carried = np.nonzero(w.alive & (w.lane == 1))[0]
+                for i in carried:
+                    w.translate(int(i), dx)
+                    w.set_lane(int(i), 0)
+                self.haul = False
+                ld.set_lane(False)
+                self._read()
+                return
+            # carried particles that fell out of the bucket: into the truck, or spilled
+            _, over = self.top.truck_relation(self.geom, self.edge_ahead)
+            over = over and self._bucket_low() > self.geom.side_height
+            ey = ld.edge()[1]
+            b = ld.bucket
+            floor = min(ey, b.position.y - ld.bg.pin_height)
+            gone = np.nonzero(w.alive & (w.lane == 1) & ~self.inb & (self.pos[:, 1] < floor - 0.15))[0]
+            for i in gone:
+                if over:
+                    self.delivered += float(w.mass[i])
+                    self.delivered_n += 1
+                    w.remove(int(i))
+                else:
+                    self.spilled_n += 1
+                    w.set_lane(int(i), 2)
+
+    @property
+    def edge_ahead(self) -> float:
+        """How far the cutting edge is ahead of the front axle in the side view (top view uses it)."""
+        return self.loader.edge()[0] - self.loader.chassis.position.x
+
+    def _bucket_low(self) -> float:
+        """Lowest point of the bucket profile above the ground."""
+        b = self.loader.bucket
+        return min(b.local_to_world(p).y for p in self.loader.bg.outline())
+
+    # ------------------------------------------------------------------ failures
+    def _check(self, h: float, throttle: float, lift: float, tilt: float) -> str | None:
+        ld = self.loader
+        c = ld.chassis
+        vals = (c.position.x, c.position.y, c.angle, c.velocity.x, ld.bucket.angle, self.drive.w_e)
+        if not all(math.isfinite(v) for v in vals):
+            return "the simulation became non-finite (NaN or inf in the machine state)"
+        if abs(c.angle) > math.radians(30):
+            return f"machine tipped over: chassis pitch {math.degrees(c.angle):.0f} deg"
+        w = self.world
+        alive = w.alive
+        sp = np.hypot(self.vel[:, 0], self.vel[:, 1])
+        sp[~alive] = 0.0
+        i = int(np.argmax(sp)) if sp.size else 0
+        vmax = float(sp[i]) if sp.size else 0.0
+        self.vmax_seen = max(self.vmax_seen, vmax)
+        if vmax > V_BOUND:
+            return (f"pile exploded: particle {i} moves at {vmax:.1f} m/s, above the physical bound "
+                    f"{V_BOUND:.0f} m/s")
+        if sp.size:
+            px, py = self.pos[:, 0], self.pos[:, 1]
+            out = alive & ((px < WORLD_MIN_X) | (px > WORLD_MAX_X) | (py < -0.2) | (py > 60.0))
+            if out.any():
+                j = int(np.nonzero(out)[0][0])
+                return f"particle {j} left the world at ({px[j]:.2f}, {py[j]:.2f}) m without being dumped"
+        # jammed bucket: an actuator at its force cap, commanded but not moving, not at a stop
+        for name, lever, tq, cap, rate, ang, lo, hi, w_rel in (
+            ("lift", lift, self._lift_tq, self._caps[0], self._rates[0], ld.lift_angle, ld.lift_min, ld.lift_max,
+             ld.arm.angular_velocity - c.angular_velocity),
+            ("tilt", tilt, self._tilt_tq, self._caps[1], self._rates[1], ld.tilt_angle, ld.tilt_min, ld.tilt_max,
+             ld.bucket.angular_velocity - c.angular_velocity),
+        ):
+            at_stop = (lever > 0 and ang >= hi - STOP_TOL) or (lever < 0 and ang <= lo + STOP_TOL)
+            blocked = (abs(lever) > 0.3 and cap > 0 and abs(tq) >= 0.97 * cap and not at_stop
+                       and abs(w_rel) < 0.1 * abs(rate))
+            self.jam[name] = self.jam[name] + h if blocked else 0.0
+            if self.jam[name] >= self.jam_time:
+                p = self.machine.hydraulics.max_pressure_Pa / 1e6
+                return (f"bucket jammed: the {name} cylinder has been at relief pressure ({p:.0f} MPa) for "
+                        f"{self.jam[name]:.1f} s without moving (lever {lever:+.2f})")
+        moving = abs(self._speed()) > 0.05
+        working = any(self.jam[n_] == 0.0 and abs(lv) > 0.3 for n_, lv in (("lift", lift), ("tilt", tilt)))
+        pushing = throttle > 0.5 and self.drive.engaged
+        self.stuck = self.stuck + h if (pushing and not moving and not working) else 0.0
+        if self.stuck >= self.stuck_time:
+            return (f"machine stuck: throttle {throttle:.2f} in gear {self.drive.gear} for {self.stuck:.1f} s "
+                    f"without moving (speed {self._speed():+.3f} m/s, wheel slip {self._slip():.2f})")
+        return None
+
+    # ------------------------------------------------------------------ signals
+    def _slip(self) -> float:
+        vw = self.loader.wheel_speed() * self.loader.R
+        v = self._speed()
+        den = max(abs(vw), abs(v))
+        if den < 0.05:
+            return 0.0
+        return min(1.0, abs(vw - v) / den)
+
+    def observe(self) -> StepResult:
+        ld = self.loader
+        d = self.drive
+        ex, ey, evx, evy = ld.edge()
+        a = 1.0 - math.exp(-0.02 / 0.2)  # low-pass of the edge velocity for a steady bearing
+        self._bvx += a * (evx - self._bvx)
+        self._bvy += a * (evy - self._bvy)
+        if math.hypot(self._bvx, self._bvy) > 1e-3:
+            bearing = math.atan2(self._bvy, self._bvx)
+        else:
+            bearing = 0.0
+        bucket_angle = wrap(ld.bucket.angle)
+        if self.haul:
+            in_pile, depth, slope = False, 0.0, self._slope_at(self.toe)
+        else:
+            depth = max(0.0, self._height_at(ex + 0.1) - ey) if ex >= self.toe - 0.05 else 0.0
+            in_pile = depth > 0.02
+            slope = self._slope_at(ex)
+        payload = float(np.sum(self.world.mass[self.inb]))
+        rated = float(self.site.pile.bulk_density_kg_m3) * float(self.machine.bucket.heaped_volume_m3)
+        tv = self.top
+        e_top = tv.point_ahead(self.edge_ahead)
+        d_truck, over = tv.truck_relation(self.geom, self.edge_ahead)
+        over = over and self._bucket_low() > self.geom.side_height
+        if depth > self.max_depth:
+            self.max_depth = depth
+            self.snapshot = self._frame()
+        lift_angle = ld.lift_angle
+        tilt_angle = ld.tilt_angle
+        sig = {
+            "speed": self._speed(),
+            "wheel_slip": self._slip(),
+            "engine_speed": d.w_e,
+            "lift_angle": lift_angle,
+            "bucket_angle": bucket_angle,
+            "edge_x": (ex - self.toe) if not self.haul else (e_top[0] - self.toe),
+            "edge_y": ey,
+            "edge_depth": depth,
+            "edge_in_pile": 1.0 if in_pile else 0.0,
+            "edge_bearing": bearing,
+            "pile_slope": slope,
+            "attack_angle": wrap(bucket_angle - bearing),
+            "clearance_angle": wrap(slope - bucket_angle),
+            "bucket_to_slope": wrap(bucket_angle - slope),
+            "bucket_fill": min(1.5, payload / rated),
+            "bucket_tilted_back": 1.0 if tilt_angle >= ld.tilt_max - STOP_TOL else 0.0,
+            "bucket_dumped": 1.0 if tilt_angle <= ld.tilt_min + STOP_TOL else 0.0,
+            "lift_at_top": 1.0 if lift_angle >= ld.lift_max - STOP_TOL else 0.0,
+            "lift_at_bottom": 1.0 if lift_angle <= ld.lift_min + STOP_TOL else 0.0,
+            "bucket_height": ld.bucket.position.y,
+            "heading": tv.psi,
+            "articulation": tv.phi,
+            "distance_to_pile": self.toe - e_top[0],
+            "distance_to_truck": d_truck,
+            "bucket_over_truck": 1.0 if over else 0.0,
+            "pile_bearing": tv.bearing_to(self.toe, 0.0),
+            "truck_bearing": tv.bearing_to(*self.geom.truck_centre),
+            "gear_engaged": 1.0 if d.engaged else 0.0,
+        }
+        w_e = d.w_e
+        t_brake = d.t_e - float(self.machine.engine.friction_Nm) * (w_e / (self.machine.engine.rated_speed_rpm
+                                                                         * math.pi / 30))
+        tel = {
+            "engine_torque": t_brake,
+            "power_engine": t_brake * w_e,
+            "power_drivetrain": d.t_pump * w_e,
+            "power_hydraulics": d.p_hyd,
+            "fuel_rate": d.fuel_rate,
+            "converter_slip": 1.0 - d.sr_now,
+            "converter_speed_ratio": d.sr_now,
+            "pump_displacement": float(self.machine.hydraulics.displacement_m3) if d.q_pump > 0 else 0.0,
+            "pump_pressure": d.p_pump,
+            "lift_pressure": d.p_lift,
+            "tilt_pressure": d.p_tilt,
+            "tractive_force": self._wheel_torque / ld.R,
+            "digging_force": self._dig,
+            "payload_mass": payload,
+            "delivered_mass": self.delivered,
+            "x": tv.x,
+            "y": tv.y,
+        }
+        sig = {k: float(sig[k]) for k in SENSED}
+        tel = {k: float(tel[k]) for k in TELEMETRY}
+        return StepResult(self.t, sig, tel, "ok", None, {"particles": int(np.sum(self.world.alive))})
+
+    # ------------------------------------------------------------------ frames
+    def _frame(self) -> dict:
+        ld = self.loader
+        w = self.world
+        return {
+            "t": self.t,
+            "pos": self.pos[w.alive].astype(np.float32),
+            "lane": w.lane[w.alive].copy(),
+            "r": w.radius[w.alive].astype(np.float32),
+            "bodies": [(b.position.x, b.position.y, b.angle) for b in ld.bodies],
+            "inputs": dict(self.inputs),
+            "payload": float(np.sum(w.mass[self.inb])),
+            "delivered": self.delivered,
+            "haul": self.haul,
+            "edge": ld.edge()[:2],
+        }
+
+    def _record(self, force: bool = False) -> None:
+        if not self.animate:
+            return
+        if force or self.t >= self.next_frame - 1e-9:
+            self.frames.append(self._frame())
+            self.next_frame = self.t + self.frame_interval
+
+    def release(self) -> None:
+        """Drop the pymunk space (close()); frames and the snapshot stay for artifacts()."""
+        if self.snapshot is None and self.world is not None:
+            self.snapshot = self._frame()
+        self.final = self._frame() if self.world is not None else getattr(self, "final", None)
+
+    def summary_extra(self) -> dict:
+        w = self.world
+        return {
+            "particles": int(w.radius.shape[0]),
+            "particles_delivered": self.delivered_n,
+            "particles_spilled": self.spilled_n,
+            "pile_packing": self.pile.packing,
+            "pile_from_cache": self.pile.from_cache,
+            "max_particle_speed": self.vmax_seen,
+        }
