@@ -1,0 +1,59 @@
+"""Shared helpers of the back-end tests: compile rule text against the wheel-loader contract."""
+
+from __future__ import annotations
+
+import textwrap
+
+from plants.contract import wheel_loader_spec
+from ruledsl import ast
+from ruledsl.compile import compile_ruleset
+from ruledsl.syntax import parse_text
+
+SPEC = wheel_loader_spec("test", 0.02)
+SIGNALS = tuple(s.name for s in SPEC.signals)
+# every channel gets a top-level default, so the checker has nothing to warn about
+HEADER = 'ruleset "test"\nthrottle = 0\nbrake = 0\nsteer = 0\nlift = 0\ntilt = 0\ngear = N\n'
+
+
+def _written_order_check(rs: ast.Ruleset, spec) -> ast.CheckedRuleset:
+    """Stand-in for ruledsl.check.check while the checker is not in the tree (lets in written order)."""
+    lets = {None: rs.lets}
+    for p in rs.phases:
+        group = []
+        for s in p.body:
+            if isinstance(s, ast.Let):
+                group.append(s)
+            elif isinstance(s, ast.Rule):
+                group += [a for a in s.body if isinstance(a, ast.Let)]
+        lets[p.name] = tuple(group)
+    initial = next(p.name for p in rs.phases if p.initial)
+    return ast.CheckedRuleset(ast=rs, spec=spec, symbols={}, channels=spec.inputs, initial=initial,
+                              lets_in_order=lets, signals_read=frozenset())
+
+
+def check_text(text: str, spec=SPEC, header: bool = True) -> ast.CheckedRuleset:
+    try:
+        from ruledsl.check import check
+    except ModuleNotFoundError:
+        check = _written_order_check
+    src = (HEADER if header else "") + textwrap.dedent(text)
+    return check(parse_text(src, "<test>"), spec)
+
+
+def compile_text(text: str, spec=SPEC, header: bool = True):
+    return compile_ruleset(check_text(text, spec, header))
+
+
+def signals(**values: float) -> dict[str, float]:
+    """Every signal of the contract at 0, with ``values`` set."""
+    out = dict.fromkeys(SIGNALS, 0.0)
+    for k, v in values.items():
+        if k not in out:
+            raise KeyError(k)
+        out[k] = float(v)
+    return out
+
+
+def run(op, traces: list[dict], h: float = 0.02) -> list[dict]:
+    """Step ``op`` through a list of signal dicts at ``t = k*h``; return the outputs."""
+    return [dict(op.step(k * h, s)) for k, s in enumerate(traces)]
