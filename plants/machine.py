@@ -99,6 +99,7 @@ class Hydraulics(_Model):
     lift: Cylinder = Cylinder(count=2, bore_m=0.150, rod_m=0.085, stroke_m=0.780)
     tilt: Cylinder = Cylinder(count=1, bore_m=0.220, rod_m=0.110, stroke_m=0.430)
     lower_speed_factor: float = Field(1.9, gt=0)  # lowering (float) is faster than raising
+    dump_speed_factor: float = Field(2.0, gt=0)  # dumping: the load's weight helps the rod-side flow
 
 
 class Linkage(_Model):
@@ -113,6 +114,7 @@ class Linkage(_Model):
     bucket_angle_max_deg: float = 45.0  # rolled back
     breakout_force_N: float = Field(160e3, gt=0)
     lift_ratio: float = Field(5.5, gt=0)  # cylinder force / force at the edge
+    bucket_lift_coupling: float = Field(0.15, ge=0, le=1)  # d(global bucket angle)/d(lift angle)
 
 
 class Bucket(_Model):
@@ -167,6 +169,7 @@ class Truck(_Model):
     distance_m: float = 8.0  # from the dig point, along the V leg
     side_height_m: float = Field(2.9, gt=0)
     body_length_m: float = Field(5.0, gt=0)
+    body_width_m: float = Field(2.5, gt=0)
     approach_angle_deg: float = 45.0  # V-pattern
 
 

@@ -1,0 +1,161 @@
+"""Load-sensing working hydraulics: pump flow from engine speed, flow sharing, relief, pump torque.
+
+One variable-displacement LS pump (``displacement_m3`` per rev at full stroke) feeds the lift and
+tilt valves.  A lever at full stroke asks for the pump's full flow at high idle; the pump delivers
+the sum of the demands up to its maximum at the present engine speed, and when the demand exceeds
+it the functions share the flow in proportion to their demands (flow sharing).  The pump pressure is
+the highest load pressure of the functions that take flow plus the LS margin (``standby_pressure``),
+capped at the relief pressure; a function whose load pressure leaves no margin below the relief
+pressure slows to a stop (the pump destrokes at cut-off instead of dumping flow over the relief).
+
+* raising and rolling back push the head side: speed = flow / head area / lever;
+* lowering floats on gravity (no pump flow) at ``lower_speed_factor`` times the full raise speed;
+* dumping meters the rod side and the load's weight helps: the bucket turns ``dump_speed_factor``
+  times faster than the pump flow alone would move it;
+* with no demand the pump idles at the standby pressure with a standby flow (``STANDBY_FLOW`` of
+  its maximum: leakage and pilot flow).
+
+Pump shaft torque  tau = p * D_eff / (2 pi eta_m)  with  D_eff = Q / (n eta_v)  (n in rev/s).
+The cylinder speeds slow to zero over a cushion before the end stops (end-of-stroke cushioning), so
+the model has no hard discontinuities.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+__all__ = ["HydraulicsModel", "HydraulicState", "pump_torque", "STANDBY_FLOW", "CUSHION"]
+
+STANDBY_FLOW = 0.02  # fraction of the maximum flow delivered at standby
+CUSHION = 2.0 * math.pi / 180.0  # rad before an end stop over which a cylinder slows to zero
+RELIEF_BAND = 0.05  # fraction of the relief pressure over which a stalling function slows down
+
+
+def pump_torque(pressure: float, displacement: float, mechanical_efficiency: float) -> float:
+    """Shaft torque [N m] of a pump at ``pressure`` [Pa] and displacement [m^3/rev]."""
+    return pressure * displacement / (2.0 * math.pi * mechanical_efficiency)
+
+
+def _room(angle: float, lo: float, hi: float, rate_sign: float) -> float:
+    room = (hi - angle) / CUSHION if rate_sign > 0 else (angle - lo) / CUSHION
+    return 0.0 if room <= 0.0 else 1.0 if room >= 1.0 else room
+
+
+@dataclass
+class HydraulicState:
+    """The hydraulic operating point of one instant."""
+
+    lift_rate: float  # rad/s of the lift angle
+    tilt_rate: float  # rad/s of the tilt angle
+    flow: float  # pump flow, m^3/s
+    pressure: float  # pump pressure, Pa
+    lift_pressure: float
+    tilt_pressure: float
+    torque: float  # pump shaft torque, N m
+    displacement: float  # effective displacement, m^3/rev
+
+
+@dataclass(frozen=True)
+class HydraulicsModel:
+    displacement: float
+    p_max: float
+    p_standby: float
+    eta_v: float
+    eta_m: float
+    a_lift: float  # head-side area of all lift cylinders
+    a_tilt: float  # head-side area of the tilt cylinder(s)
+    a_tilt_rod: float
+    q_valve: float  # flow a full lever asks for: the pump's maximum at high idle
+    lower_factor: float
+    dump_factor: float
+
+    @classmethod
+    def from_model(cls, hyd, w_high_idle: float) -> HydraulicsModel:
+        def head(c):
+            return c.count * math.pi / 4.0 * c.bore_m**2
+
+        def rod_side(c):
+            if c.rod_m >= c.bore_m:
+                raise ValueError("hydraulics: a cylinder's rod must be thinner than its bore")
+            return c.count * math.pi / 4.0 * (c.bore_m**2 - c.rod_m**2)
+
+        return cls(
+            displacement=hyd.displacement_m3,
+            p_max=hyd.max_pressure_Pa,
+            p_standby=hyd.standby_pressure_Pa,
+            eta_v=hyd.volumetric_efficiency,
+            eta_m=hyd.mechanical_efficiency,
+            a_lift=head(hyd.lift),
+            a_tilt=head(hyd.tilt),
+            a_tilt_rod=rod_side(hyd.tilt),
+            q_valve=hyd.displacement_m3 * w_high_idle / (2.0 * math.pi) * hyd.volumetric_efficiency,
+            lower_factor=hyd.lower_speed_factor,
+            dump_factor=hyd.dump_speed_factor,
+        )
+
+    def max_flow(self, w: float) -> float:
+        """Pump flow [m^3/s] at full displacement and engine speed ``w`` rad/s."""
+        return self.displacement * max(w, 0.0) / (2.0 * math.pi) * self.eta_v
+
+    def _stall(self, p_load: float) -> float:
+        free = (self.p_max - self.p_standby - p_load) / (RELIEF_BAND * self.p_max)
+        return 0.0 if free <= 0.0 else 1.0 if free >= 1.0 else free
+
+    def operate(
+        self,
+        w: float,
+        lift: float,
+        tilt: float,
+        lift_torque: float,
+        tilt_torque: float,
+        lift_angle: float,
+        tilt_angle: float,
+        linkage,
+    ) -> HydraulicState:
+        """Cylinder rates, pump flow, pressure and torque for levers ``lift``, ``tilt`` in -1..1.
+
+        ``lift_torque`` / ``tilt_torque`` are the torques the cylinders must give to hold the load
+        (:meth:`LinkageModel.lift_torque`); ``linkage`` supplies levers and end stops.
+        """
+        ll, tl = linkage.lift_lever, linkage.tilt_lever
+        p_lift = max(lift_torque, 0.0) / (ll * self.a_lift)
+        p_tilt = max(tilt_torque, 0.0) / (tl * self.a_tilt)
+        q_l = q_t = 0.0
+        lower_rate = dump_rate = 0.0
+        if lift > 0.0:
+            q_l = lift * self.q_valve * _room(lift_angle, linkage.lift_min, linkage.lift_max, 1.0)
+            q_l *= self._stall(p_lift)
+        elif lift < 0.0:
+            room = _room(lift_angle, linkage.lift_min, linkage.lift_max, -1.0)
+            lower_rate = lift * self.lower_factor * self.q_valve / (self.a_lift * ll) * room
+        if tilt > 0.0:
+            q_t = tilt * self.q_valve * _room(tilt_angle, linkage.tilt_min, linkage.tilt_max, 1.0)
+            q_t *= self._stall(p_tilt)
+        elif tilt < 0.0:
+            q_t = -tilt * self.q_valve * _room(tilt_angle, linkage.tilt_min, linkage.tilt_max, -1.0)
+        q_avail = self.max_flow(w)
+        q_sb = STANDBY_FLOW * q_avail
+        demand = q_l + q_t
+        share = 1.0
+        if demand > q_avail - q_sb and demand > 0.0:
+            share = max(q_avail - q_sb, 0.0) / demand
+        q_l *= share
+        q_t *= share
+        if tilt < 0.0:
+            dump_rate = -q_t * self.dump_factor / (self.a_tilt_rod * tl)
+            tilt_rate = dump_rate
+            p_t_active = 0.0
+        else:
+            tilt_rate = q_t / (self.a_tilt * tl)
+            p_t_active = p_tilt if q_t > 0.0 else 0.0
+        lift_rate = q_l / (self.a_lift * ll) if lift > 0.0 else lower_rate
+        p_l_active = p_lift if q_l > 0.0 else 0.0
+        pressure = min(max(p_l_active, p_t_active) + self.p_standby, self.p_max)
+        flow = q_l + q_t + q_sb
+        if w > 1e-6:
+            disp = flow * 2.0 * math.pi / (w * self.eta_v)
+        else:
+            disp = 0.0
+        torque = pump_torque(pressure, disp, self.eta_m)
+        return HydraulicState(lift_rate, tilt_rate, flow, pressure, p_lift, p_tilt, torque, disp)

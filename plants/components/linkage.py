@@ -1,0 +1,117 @@
+"""Lifting-unit kinematics: lift-arm and bucket angles to hinge-pin and cutting-edge positions.
+
+A simplified lifting unit in the machine's vertical plane, measured from the front axle's ground
+contact (x forward, y up):
+
+* the lift arm turns about a frame pin at (``arm_pivot_x_m``, ``arm_pivot_y_m``); its tip is the
+  bucket hinge pin, ``arm_length_m`` away at the lift angle theta_l (from horizontal, + raised);
+* the bucket turns about the hinge by its tilt angle theta_t (relative to the arm-level pose, +
+  rolled back).  The global angle of the bucket bottom is ``beta = theta_t + c * theta_l`` with
+  ``c = bucket_lift_coupling``: a Z-bar/TP linkage nearly keeps the bucket's attitude while lifting
+  (c = 0 would be an ideal parallel linkage, c = 1 a bucket fixed to the arm);
+* the bucket bottom runs ``Bucket.depth_m`` forward from below the hinge to the cutting edge.  The
+  hinge's height above the bottom, h, is chosen so that with the arm down and the bucket level the
+  edge touches the ground: h = pivot_y + L sin(theta_min).
+
+The cylinders are linearised: a stroke maps linearly onto the angle range, so a cylinder's
+effective lever is stroke / range [m per rad]; force x lever = torque by virtual work.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+__all__ = ["LinkageModel"]
+
+DEG = math.pi / 180.0
+
+
+@dataclass(frozen=True)
+class LinkageModel:
+    px: float
+    py: float
+    arm: float
+    lift_min: float
+    lift_max: float
+    tilt_min: float
+    tilt_max: float
+    coupling: float
+    depth: float
+    hinge_drop: float  # height of the hinge pin above the bucket bottom
+    lift_lever: float  # m of lift-cylinder stroke per rad of lift angle
+    tilt_lever: float  # m of tilt-cylinder stroke per rad of tilt angle
+
+    @classmethod
+    def from_model(cls, linkage, bucket, hydraulics) -> LinkageModel:
+        lmin, lmax = linkage.lift_angle_min_deg * DEG, linkage.lift_angle_max_deg * DEG
+        tmin, tmax = linkage.bucket_angle_min_deg * DEG, linkage.bucket_angle_max_deg * DEG
+        if lmax <= lmin or tmax <= tmin:
+            raise ValueError("linkage: the angle ranges must have max > min")
+        drop = linkage.arm_pivot_y_m + linkage.arm_length_m * math.sin(lmin)
+        return cls(
+            px=linkage.arm_pivot_x_m,
+            py=linkage.arm_pivot_y_m,
+            arm=linkage.arm_length_m,
+            lift_min=lmin,
+            lift_max=lmax,
+            tilt_min=tmin,
+            tilt_max=tmax,
+            coupling=linkage.bucket_lift_coupling,
+            depth=bucket.depth_m,
+            hinge_drop=drop,
+            lift_lever=hydraulics.lift.stroke_m / (lmax - lmin),
+            tilt_lever=hydraulics.tilt.stroke_m / (tmax - tmin),
+        )
+
+    def bucket_angle(self, lift: float, tilt: float) -> float:
+        """Global angle of the bucket bottom (the cutting edge's angle), + rolled back."""
+        return tilt + self.coupling * lift
+
+    def tilt_for(self, lift: float, beta: float) -> float:
+        """The tilt angle that gives the global bucket angle ``beta`` at lift angle ``lift``."""
+        return beta - self.coupling * lift
+
+    def hinge(self, lift: float) -> tuple[float, float]:
+        """Hinge pin (x ahead of the front axle, y above the ground)."""
+        return self.px + self.arm * math.cos(lift), self.py + self.arm * math.sin(lift)
+
+    def edge(self, lift: float, tilt: float) -> tuple[float, float]:
+        """Cutting edge (x ahead of the front axle, y above the ground)."""
+        b = self.bucket_angle(lift, tilt)
+        cb, sb = math.cos(b), math.sin(b)
+        hx, hy = self.hinge(lift)
+        return hx + self.depth * cb + self.hinge_drop * sb, hy + self.depth * sb - self.hinge_drop * cb
+
+    def edge_rate(self, lift: float, tilt: float, lift_rate: float, tilt_rate: float) -> tuple[float, float]:
+        """Velocity of the cutting edge relative to the machine, from the two angle rates."""
+        b = self.bucket_angle(lift, tilt)
+        cb, sb = math.cos(b), math.sin(b)
+        brate = tilt_rate + self.coupling * lift_rate
+        ex = -self.arm * math.sin(lift) * lift_rate + (-self.depth * sb + self.hinge_drop * cb) * brate
+        ey = self.arm * math.cos(lift) * lift_rate + (self.depth * cb + self.hinge_drop * sb) * brate
+        return ex, ey
+
+    def load_centre(self, lift: float, tilt: float) -> tuple[float, float]:
+        """Centre of the bucket and its load: half the bucket depth ahead of the hinge, along the bottom."""
+        b = self.bucket_angle(lift, tilt)
+        hx, hy = self.hinge(lift)
+        return hx + 0.5 * self.depth * math.cos(b), hy + 0.5 * self.depth * math.sin(b)
+
+    def lift_torque(self, weight: float, fx: float, fy: float, lift: float, tilt: float) -> float:
+        """Torque [N m] the lift cylinders must give about the arm pivot to hold the arm.
+
+        ``weight`` [N, down] acts at the load centre, and the pile pushes the cutting edge back by
+        ``fx`` and down by ``fy``.  The bucket-tilt cylinder is taken to pass the bucket's moment to
+        the arm.  Positive: the cylinders push (head side).
+        """
+        cx, _ = self.load_centre(lift, tilt)
+        ex, ey = self.edge(lift, tilt)
+        return weight * (cx - self.px) + fy * (ex - self.px) + fx * (self.py - ey)
+
+    def tilt_torque(self, weight: float, fx: float, fy: float, lift: float, tilt: float) -> float:
+        """Torque [N m] the tilt cylinder must give about the hinge to hold the bucket (+ rolls back)."""
+        cx, _ = self.load_centre(lift, tilt)
+        hx, hy = self.hinge(lift)
+        ex, ey = self.edge(lift, tilt)
+        return weight * (cx - hx) + fy * (ex - hx) + fx * (hy - ey)
