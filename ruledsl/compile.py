@@ -97,8 +97,16 @@ class _Gen:
         neutral = [float(ch.choices.index(ch.neutral)) if ch.discrete else float(ch.neutral) for ch in self.channels]
         self.slots = Slots(neutral)
         self.only_rule = only_rule
-        # channels whose previous value some ramped base or override starts from
-        self.need_prev: set[int] = set()
+        # channels whose previous value some ramped base or override starts from: every phase
+        # stores them, so this is known before any phase is generated
+        names = [ch.name for ch in self.channels]
+        self.need_prev: set[int] = {
+            names.index(w.assign.target)
+            for ph in self.rs.phases
+            for w in phase_writes(ph)
+            if w.assign.op == "=" and w.assign.ramp is not None and w.assign.target in names
+        }
+        self.need_prev |= {names.index(a.target) for a in self.rs.defaults if a.ramp is not None and a.target in names}
         self.let_names: list[tuple[str, ...]] = []
         self.statics: list[tuple[ast.Step, ast.Expr, ast.Expr]] = []
         self.rates: list[ast.Expr] = []
@@ -218,7 +226,6 @@ class _Gen:
         else:
             b = em.expr(base.value)
             if base.ramp is not None:
-                self.need_prev.add(ci)
                 self.rates.append(base.ramp)
                 b = em.ramp(b, base.ramp, self.slots.get(base, "ramp", 0.0, prev_of=ci))
         muls, adds = [], []
@@ -239,7 +246,6 @@ class _Gen:
             x = em.expr(o.value)
             slot = None
             if o.ramp is not None:
-                self.need_prev.add(ci)
                 self.rates.append(o.ramp)
                 slot = self.slots.get(o, "ramp", 0.0, prev_of=ci)
                 x = em.ramp(x, o.ramp, slot)
