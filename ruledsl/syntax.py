@@ -82,16 +82,31 @@ class _DslIndenter(Indenter):
 
 
 def build_parser(*, strict: bool = False) -> Lark:
-    """A new LALR parser of the language (``strict=True`` also checks terminal collisions)."""
-    return Lark(
-        GRAMMAR_PATH.read_text(encoding="utf-8"),
-        parser="lalr",
-        lexer="contextual",
-        postlex=_DslIndenter(),
-        propagate_positions=True,
-        maybe_placeholders=False,
-        strict=strict,
-    )
+    """A new LALR parser of the language.
+
+    ``strict=True`` makes lark refuse shift/reduce conflicts and check every pair of terminals for
+    regex collisions (with interegular); a test builds it so.  The everyday parser skips the
+    collision scan, which costs ~0.15 s of ``ruledsl check``'s start-up and can only find what the
+    strict test already rules out: lark runs it whenever interegular is importable, so it is
+    switched off around the build.
+    """
+    import lark.lexer as lark_lexer
+
+    saved = lark_lexer.has_interegular
+    if not strict:
+        lark_lexer.has_interegular = False
+    try:
+        return Lark(
+            GRAMMAR_PATH.read_text(encoding="utf-8"),
+            parser="lalr",
+            lexer="contextual",
+            postlex=_DslIndenter(),
+            propagate_positions=True,
+            maybe_placeholders=False,
+            strict=strict,
+        )
+    finally:
+        lark_lexer.has_interegular = saved
 
 
 _PARSER: Lark | None = None
