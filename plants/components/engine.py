@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 from .tables import Table
 
-__all__ = ["EngineModel", "RPM"]
+__all__ = ["RPM", "EngineModel"]
 
 RPM = math.pi / 30.0  # rad/s per rpm
 
@@ -81,15 +81,14 @@ class EngineModel:
         """Governor torque demand at speed ``w``: the droop line, within [-drag, full load]."""
         t = self.droop * (self.setpoint(throttle) - w)
         tmax = self.full_load(w)
-        if t > tmax:
-            t = tmax
+        t = min(t, tmax)
         lo = -self.drag(w)
-        return lo if t < lo else t
+        return max(t, lo)
 
     def brake_torque(self, lagged: float, w: float) -> float:
         """Brake torque from the lagged fuelling state: the full-load curve caps it instantly."""
         tmax = self.full_load(w)
-        return tmax if lagged > tmax else lagged
+        return min(lagged, tmax)
 
     def fuel_rate(self, torque: float, w: float) -> float:
         """Fuel mass flow [kg/s] for brake torque ``torque`` at speed ``w`` (Willans line)."""

@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-__all__ = ["HydraulicsModel", "HydraulicState", "pump_torque", "STANDBY_FLOW", "CUSHION"]
+__all__ = ["CUSHION", "STANDBY_FLOW", "HydraulicState", "HydraulicsModel", "pump_torque"]
 
 STANDBY_FLOW = 0.02  # fraction of the maximum flow delivered at standby
 CUSHION = 2.0 * math.pi / 180.0  # rad before an end stop over which a cylinder slows to zero
@@ -39,7 +39,7 @@ def pump_torque(pressure: float, displacement: float, mechanical_efficiency: flo
 
 def _room(angle: float, lo: float, hi: float, rate_sign: float) -> float:
     room = (hi - angle) / CUSHION if rate_sign > 0 else (angle - lo) / CUSHION
-    return 0.0 if room <= 0.0 else 1.0 if room >= 1.0 else room
+    return 0.0 if room <= 0.0 else min(1.0, room)
 
 
 @dataclass
@@ -100,7 +100,7 @@ class HydraulicsModel:
 
     def _stall(self, p_load: float) -> float:
         free = (self.p_max - self.p_standby - p_load) / (RELIEF_BAND * self.p_max)
-        return 0.0 if free <= 0.0 else 1.0 if free >= 1.0 else free
+        return 0.0 if free <= 0.0 else min(1.0, free)
 
     def operate(
         self,

@@ -114,12 +114,12 @@ class PileModel:
         if x <= 0.0:
             return 0.0
         y = x * self.tan_slope
-        return y if y < self.height else self.height
+        return min(self.height, y)
 
     def depth_below(self, x: float, y: float) -> float:
         """Depth of the point (x past the toe, y up) below the pile surface (0 outside)."""
         d = self.surface(x) - y
-        return d if d > 0.0 else 0.0
+        return max(0.0, d)
 
     def local_slope(self, x: float) -> float:
         """Slope of the face in front of a point at ``x``: epsilon up to the crest, 0 beyond."""
@@ -128,14 +128,14 @@ class PileModel:
     def rake(self, beta: float) -> float:
         """Blade angle to the pile face for a bucket bottom at global angle ``beta`` (>= 10 deg)."""
         rho = self.slope - beta
-        return rho if rho > 10 * DEG else 10 * DEG
+        return max(10 * DEG, rho)
 
     def cutting_force(self, d: float, beta: float) -> float:
         """Quasi-static FEE force [N] at cut depth ``d`` with the bucket bottom at global angle ``beta``."""
         if d <= 0.0:
             return 0.0
         rho = self.rake(beta)
-        d = d if d < self.lip else self.lip
+        d = min(self.lip, d)
         return self.width * (self.density * G * d * d * self.n_gamma(rho) + self.cohesion * d * self.n_c(rho))
 
     def resistance(self, d: float, beta: float, u_edge: float, load_mass: float) -> tuple[float, float]:
@@ -157,7 +157,7 @@ class PileModel:
             rho = self.rake(beta)
             f = self.cutting_force(d, beta) * math.cos(rho + self.delta) * math.tanh(u_edge / V_EPS)
         if v_edge_up > 0.0:
-            dd = d if d < self.lip else self.lip
+            dd = min(self.lip, d)
             f += self.width * dd * self.depth * self.density * G * math.tanh(v_edge_up / V_EPS)
         return f
 
@@ -170,7 +170,7 @@ class PileModel:
         if room <= 0.0:
             return 0.0
         kappa = 0.7 + 0.3 * smoothstep(beta, 0.0, 30 * DEG)
-        dd = d if d < self.lip else self.lip
+        dd = min(self.lip, d)
         rate = self.width * kappa * dd * u_edge
         return rate * room if room < 1.0 else rate
 

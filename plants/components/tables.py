@@ -10,12 +10,12 @@ from bisect import bisect_right
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-__all__ = ["Table", "smoothstep", "clamp"]
+__all__ = ["Table", "clamp", "smoothstep"]
 
 
 def clamp(x: float, lo: float, hi: float) -> float:
     """``x`` limited to ``[lo, hi]``."""
-    return lo if x < lo else hi if x > hi else x
+    return lo if x < lo else min(x, hi)
 
 
 def smoothstep(x: float, x0: float, x1: float) -> float:

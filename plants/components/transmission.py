@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["TransmissionModel", "Shifter"]
+__all__ = ["Shifter", "TransmissionModel"]
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["slip", "traction", "rolling_resistance", "axle_loads", "V_EPS"]
+__all__ = ["V_EPS", "axle_loads", "rolling_resistance", "slip", "traction"]
 
 V_EPS = 0.2  # m/s: floor of the slip denominator (keeps slip finite at standstill)
 

@@ -1,0 +1,496 @@
+"""The lumped wheel loader: a few-state ODE of engine, converter, drive line, tyres, hydraulics and bucket.
+
+Registered as the plant ``lumped`` (entry point group ``ruledsl.plants``).  ``docs/plants.md``
+describes the states, equations, signals and assumptions; the physics lives in
+:mod:`plants.components`, this module wires it together and integrates it.
+
+States (12 physical + 6 integrals, all in :data:`STATE_NAMES`): engine speed, lagged engine torque,
+wheel speed, ground speed, free turbine speed (used only while no gear is engaged), lift angle,
+tilt angle, bucket volume, top-view position x, y, heading, articulation; fuel, engine work,
+drive-train energy, hydraulic energy, delivered and spilled mass.
+
+Integration (the default, ``integrator="imex"``): fixed sub-steps (5 ms, 4 per 20 ms operator step)
+of a linearly implicit Euler scheme.  The stiff pair (wheel speed, ground speed), whose tyre-slip,
+brake and pile-resistance forces have time constants down to ~0.1 ms at standstill, is advanced
+implicitly with its analytic 2x2 Jacobian; every other state is advanced explicitly (their
+fastest time constants are ~30 ms: governor droop with the torque lag, end-stop cushions).  The same
+right-hand side drives ``integrator="radau"`` (scipy's solve_ivp restarted at every communication
+step, for the benchmark's tight-tolerance reference).
+
+Discrete events happen on the communication grid only: a gear shift completes at the first step
+boundary after its shift time, so within a step the model is one piecewise-smooth ODE.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+from plants.components.brakes import brake_torque, brake_torque_slope
+from plants.components.converter import ConverterModel
+from plants.components.engine import EngineModel
+from plants.components.hydraulics import HydraulicsModel
+from plants.components.linkage import DEG, LinkageModel
+from plants.components.pile import PileModel
+from plants.components.steering import articulation_rate, heading_rate
+from plants.components.transmission import Shifter, TransmissionModel
+from plants.components.tyre import V_EPS, axle_loads, traction, traction_slope
+from plants.contract import wheel_loader_spec
+from ruledsl.errors import PlantError
+from ruledsl.plant import StepResult, validate_inputs, validate_step
+
+__all__ = ["STATE_NAMES", "LumpedParams", "LumpedPlant"]
+
+G = 9.81
+STATE_NAMES = (
+    "engine_speed", "engine_torque_state", "wheel_speed", "speed", "turbine_speed", "lift_angle",
+    "tilt_angle", "bucket_volume", "x", "y", "heading", "articulation",
+    "fuel", "energy_engine", "energy_drivetrain", "energy_hydraulics", "delivered", "spilled",
+)
+N_STATES = len(STATE_NAMES)
+STOP_TOL = 1.0 * DEG  # an angle within this of its end stop counts as "at the stop"
+RR_EPS = 0.05  # m/s, rolling-resistance regularisation
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class LumpedParams:
+    """Everything the right-hand side needs, resolved once per ``reset`` into plain attributes."""
+
+    def __init__(self, machine, site) -> None:
+        m = machine
+        self.engine = EngineModel.from_model(m.engine)
+        self.conv = ConverterModel.from_model(m.converter)
+        self.trans = TransmissionModel.from_model(m.transmission)
+        self.hyd = HydraulicsModel.from_model(m.hydraulics, self.engine.w_high_idle)
+        self.link = LinkageModel.from_model(m.linkage, m.bucket, m.hydraulics)
+        self.pile = PileModel.from_models(site.pile, m.bucket)
+        self.mass_op = m.chassis.operating_mass_kg
+        self.cg_x = m.chassis.cg_behind_front_axle_m
+        self.cg_h = m.chassis.cg_height_m
+        self.wheelbase = m.chassis.wheelbase_m
+        self.bucket_mass = m.bucket.mass_kg
+        self.radius = m.tyres.rolling_radius_m
+        self.mu = min(m.tyres.mu_peak, site.cycle.ground_mu)
+        self.s0 = m.tyres.slip_s0
+        self.c_rr = m.tyres.rolling_resistance
+        self.j_wheels = 4.0 * m.tyres.wheel_inertia_kgm2
+        self.brake_max = m.brakes.max_torque_Nm
+        self.phi_max = m.steering.articulation_max_deg * DEG
+        self.phi_rate = m.steering.articulation_rate_deg_s * DEG
+        self.density = site.pile.bulk_density_kg_m3
+        self.toe_x = site.pile.toe_x_m
+        # Top view: the machine starts at the vertex of the V (origin, heading 0 towards the pile along
+        # +x); the truck's near side is centred on the V's second leg, truck.distance_m from the vertex
+        # at approach_angle_deg to the left, its body square to that leg.
+        a = site.truck.approach_angle_deg * DEG
+        self.truck_n = (math.cos(a), math.sin(a))
+        self.truck_t = (-math.sin(a), math.cos(a))
+        c = site.truck.distance_m + 0.5 * site.truck.body_width_m
+        self.truck_c = (c * self.truck_n[0], c * self.truck_n[1])
+        self.truck_half_w = 0.5 * site.truck.body_width_m
+        self.truck_half_l = 0.5 * site.truck.body_length_m
+        self.truck_side = site.truck.side_height_m
+
+
+class _Aux:
+    """Intermediate values of one right-hand-side evaluation (signals, telemetry, Jacobian)."""
+
+    __slots__ = (
+        "a11",
+        "a12",
+        "a21",
+        "a22",
+        "ax",
+        "beta",
+        "depth",
+        "edge_fwd",
+        "edge_x",
+        "edge_y",
+        "f_t",
+        "f_x",
+        "f_y",
+        "front",
+        "fuel",
+        "fz",
+        "hinge_y",
+        "hyd",
+        "load_x",
+        "load_y",
+        "over_truck",
+        "rear",
+        "slip",
+        "sr",
+        "tau_e",
+        "tau_h",
+        "tau_p",
+        "u_e",
+        "w_e",
+    )
+
+
+def derivatives(p: LumpedParams, x: list[float], u: tuple, want_aux: bool = False):
+    """dx/dt of the lumped model for state ``x`` and held inputs ``u``.
+
+    ``u = (ratio, throttle, brake, steer, lift, tilt)``, ratio 0 when no gear is engaged.  Returns
+    ``(dx, aux)``; ``aux`` (an :class:`_Aux`) also carries the 2x2 Jacobian of the (wheel speed,
+    ground speed) pair that the IMEX integrator needs.
+    """
+    ratio, throttle, brake, steer, lift, tilt = u
+    we, te, ww, v, wt, tl, tt, vol, X, Y, psi, phi = x[:12]
+    link, pile, hyd_m, eng = p.link, p.pile, p.hyd, p.engine
+    m_load = p.density * (max(0.0, vol))
+    mass = p.mass_op + m_load
+
+    # --- linkage and pile
+    beta = link.bucket_angle(tl, tt)
+    efwd, ey = link.edge(tl, tt)
+    cpsi, spsi = math.cos(psi), math.sin(psi)
+    ex_rel = X + cpsi * efwd - p.toe_x
+    depth = pile.depth_below(ex_rel, ey)
+    w_bucket = (p.bucket_mass + m_load) * G
+    # first hydraulic pass: loads from gravity and the resistance at the machine's own speed
+    fx0 = pile.resistance(depth, beta, v, m_load)[0] if depth > 0.0 else 0.0
+    h0 = hyd_m.operate(we, lift, tilt, link.lift_torque(w_bucket, fx0, 0.0, tl, tt),
+                       link.tilt_torque(w_bucket, fx0, 0.0, tl, tt), tl, tt, link)
+    erx, ery = link.edge_rate(tl, tt, h0.lift_rate, h0.tilt_rate)
+    u_e = v + erx
+    if depth > 0.0:
+        f_x, dfx_du = pile.resistance(depth, beta, u_e, m_load)
+        f_y = pile.vertical_force(depth, beta, u_e, ery)
+        # The pile cannot hold the bucket down harder than the machine's weight can resist: at most
+        # until the rear wheels unload (beyond that the bucket rides up in the pile instead).
+        lx0 = link.load_centre(tl, tt)[0]
+        rear0 = (p.mass_op * G * p.cg_x - m_load * G * lx0 + f_x * ey) / p.wheelbase
+        f_y_max = rear0 * p.wheelbase / efwd if efwd > 0.1 and rear0 > 0.0 else 0.0
+        f_y = min(f_y, f_y_max)
+        hs = hyd_m.operate(we, lift, tilt, link.lift_torque(w_bucket, f_x, f_y, tl, tt),
+                           link.tilt_torque(w_bucket, f_x, f_y, tl, tt), tl, tt, link)
+        erx, ery = link.edge_rate(tl, tt, hs.lift_rate, hs.tilt_rate)
+        u_e = v + erx
+    else:
+        f_x = dfx_du = f_y = 0.0
+        hs = h0
+
+    # --- engine, converter, drive line
+    w_turb = ratio * ww if ratio != 0.0 else wt
+    tau_p, tau_t = p.conv.torques(we, w_turb)
+    tau_e = eng.brake_torque(te, we)
+    tau_dem = eng.demand(throttle, we)
+    dte = (tau_dem - te) / eng.lag if eng.lag > 0.0 else 0.0
+    if eng.lag <= 0.0:
+        tau_e = eng.brake_torque(tau_dem, we)
+    tau_h = hs.torque
+    dwe = (tau_e - tau_p - tau_h) / eng.inertia
+    if ratio != 0.0:
+        t_axle = p.trans.wheel_torque(tau_t, ratio)
+        j_w = p.j_wheels + p.trans.reflected_inertia(ratio)
+        dwt = 0.0
+    else:
+        t_axle = 0.0
+        j_w = p.j_wheels
+        dwt = tau_t / p.trans.inertia
+
+    # --- tyres, brakes, resistance (the stiff pair)
+    R = p.radius
+    fz = mass * G + f_y
+    a = ww * R
+    den = max(abs(a), abs(v), V_EPS)
+    s = (a - v) / den
+    if den == abs(a) and abs(a) >= abs(v) and abs(a) > V_EPS:
+        ds_da = 1.0 / den - (a - v) * (1.0 if a > 0 else -1.0) / (den * den)
+        ds_dv = -1.0 / den
+    elif den == abs(v) and abs(v) > V_EPS:
+        ds_da = 1.0 / den
+        ds_dv = -1.0 / den - (a - v) * (1.0 if v > 0 else -1.0) / (den * den)
+    else:
+        ds_da = 1.0 / den
+        ds_dv = -1.0 / den
+    f_t = traction(s, fz, p.mu, p.s0)
+    k_s = traction_slope(s, fz, p.mu, p.s0)
+    t_b = brake_torque(p.brake_max, brake, ww)
+    dtb = brake_torque_slope(p.brake_max, brake, ww)
+    th = math.tanh(v / RR_EPS)
+    f_rr = p.c_rr * fz * th
+    dfrr = p.c_rr * fz * (1.0 - th * th) / RR_EPS
+    dww = (t_axle - f_t * R - t_b) / j_w
+    dv = (f_t - f_rr - f_x) / mass
+
+    # --- bucket contents, steering, integrals
+    in_pile = depth > 0.0
+    fill = pile.fill_rate(depth, beta, u_e, vol)
+    spill = pile.spill_rate(vol, beta, in_pile)
+    lx, ly = link.load_centre(tl, tt)
+    over = False
+    if spill > 0.0 or want_aux:
+        _hx, hy = link.hinge(tl)
+        low = min(ey, hy - link.hinge_drop)
+        if low > p.truck_side:
+            qx = X + cpsi * lx - p.truck_c[0]
+            qy = Y + spsi * lx - p.truck_c[1]
+            over = (abs(qx * p.truck_n[0] + qy * p.truck_n[1]) <= p.truck_half_w
+                    and abs(qx * p.truck_t[0] + qy * p.truck_t[1]) <= p.truck_half_l)
+    dphi = articulation_rate(steer, phi, p.phi_rate, p.phi_max, 2.0 * DEG)
+    half = 0.5 * p.wheelbase
+    dpsi = heading_rate(v, phi, dphi, half, half)
+    fuel = eng.fuel_rate(tau_e, we)
+    dm_out = p.density * spill
+    dx = [
+        dwe, dte, dww, dv, dwt, hs.lift_rate, hs.tilt_rate, fill - spill, v * cpsi, v * spsi, dpsi, dphi,
+        fuel, tau_e * we, tau_p * we, tau_h * we, dm_out if over else 0.0, 0.0 if over else dm_out,
+    ]
+    aux = _Aux()
+    aux.a11 = (-R * k_s * ds_da * R - dtb) / j_w
+    aux.a12 = -R * k_s * ds_dv / j_w
+    aux.a21 = k_s * ds_da * R / mass
+    aux.a22 = (k_s * ds_dv - dfrr - dfx_du) / mass
+    if want_aux:
+        aux.tau_e, aux.tau_p, aux.tau_h = tau_e, tau_p, tau_h
+        aux.sr = w_turb / we if we > 1e-6 else 0.0
+        aux.slip, aux.f_t, aux.f_x, aux.f_y, aux.fz, aux.hyd = s, f_t, f_x, f_y, fz, hs
+        aux.edge_fwd, aux.edge_y, aux.edge_x, aux.u_e, aux.w_e = efwd, ey, ex_rel, u_e, ery
+        aux.depth, aux.beta, aux.over_truck, aux.load_x, aux.load_y, aux.fuel = depth, beta, over, lx, ly, fuel
+        aux.ax = dv
+        aux.hinge_y = link.hinge(tl)[1]
+        aux.front, aux.rear = axle_loads(
+            p.mass_op, p.cg_x, p.cg_h, p.wheelbase, ax=dv, bucket_load=m_load * G, bucket_x=lx,
+            pile_fx=f_x, pile_fy=f_y, edge_x=efwd, edge_y=ey,
+        )
+    return dx, aux
+
+
+def imex_step(p: LumpedParams, x: list[float], u: tuple, h: float) -> list[float]:
+    """One linearly implicit Euler sub-step: (wheel speed, ground speed) implicit, the rest explicit."""
+    dx, aux = derivatives(p, x, u)
+    # (I - h A) d = h f  for the stiff pair
+    m11 = 1.0 - h * aux.a11
+    m12 = -h * aux.a12
+    m21 = -h * aux.a21
+    m22 = 1.0 - h * aux.a22
+    f1, f2 = h * dx[2], h * dx[3]
+    det = m11 * m22 - m12 * m21
+    d1 = (f1 * m22 - m12 * f2) / det
+    d2 = (m11 * f2 - m21 * f1) / det
+    out = [xi + h * di for xi, di in zip(x, dx)]
+    out[2] = x[2] + d1
+    out[3] = x[3] + d2
+    link = p.link
+    if out[5] > link.lift_max:
+        out[5] = link.lift_max
+    elif out[5] < link.lift_min:
+        out[5] = link.lift_min
+    if out[6] > link.tilt_max:
+        out[6] = link.tilt_max
+    elif out[6] < link.tilt_min:
+        out[6] = link.tilt_min
+    out[7] = max(out[7], 0.0)
+    return out
+
+
+SPEC = wheel_loader_spec(
+    "lumped",
+    max_step=0.05,
+    doc="Lumped ~20 t wheel loader: engine, 3-element converter, powershift, 4WD tyres, LS hydraulics, "
+    "FEE digging on a non-depleting gravel face; IMEX fixed sub-steps (see docs/plants.md).",
+)
+
+
+class LumpedPlant:
+    """The lumped wheel-loader plant behind the :mod:`ruledsl.plant` interface."""
+
+    spec = SPEC
+
+    def __init__(self, *, integrator: str = "imex", substep: float = 0.005, rtol: float = 1e-8) -> None:
+        if integrator not in ("imex", "radau"):
+            raise PlantError(f"lumped: unknown integrator {integrator!r} (use 'imex' or 'radau')")
+        if not (substep > 0 and math.isfinite(substep)):
+            raise PlantError(f"lumped: substep must be a positive number, got {substep!r}")
+        self.integrator = integrator
+        self.substep = float(substep)
+        self.rtol = float(rtol)
+        self._p: LumpedParams | None = None
+        self._closed = False
+        self._failed: str | None = None
+
+    # ------------------------------------------------------------------ interface
+    def reset(self, machine=None, site=None, *, seed: int = 0) -> StepResult:
+        from plants.machine import Machine, Site
+
+        machine = Machine() if machine is None else machine
+        site = Site() if site is None else site
+        try:
+            p = LumpedParams(machine, site)
+        except ValueError as exc:
+            raise PlantError(f"lumped: machine or site cannot be modelled: {exc}") from None
+        self._p = p
+        self._closed = False
+        self._failed = None
+        eng = p.engine
+        w0 = eng.w_low_idle
+        x = [0.0] * N_STATES
+        x[0] = w0
+        x[4] = w0  # the free turbine turns with the pump in N
+        x[5] = p.link.lift_min + 2.0 * DEG  # bucket just off the ground
+        x[6] = p.link.tilt_for(x[5], 0.0)  # bucket bottom level
+        # the engine idles in N: the lag state holds the torque that balances pump and hydraulic drag
+        x[1] = self._idle_torque(x)
+        self._x = x
+        self._shift = Shifter(p.trans.shift_time)
+        self._u = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        self._t = 0.0
+        self._k = 0
+        self._h: float | None = None
+        return self._result("ok", None)
+
+    def step(self, inputs: Mapping[str, float | str], h: float) -> StepResult:
+        if self._closed:
+            raise PlantError("lumped: step() after close()")
+        if self._p is None:
+            raise PlantError("lumped: step() before reset()")
+        if self._failed is not None:
+            raise PlantError(f"lumped: the episode has failed ({self._failed}); call reset()")
+        validate_step(self.spec, h)
+        validate_inputs(self.spec, inputs)
+        p = self._p
+        sh = self._shift
+        old_ratio = p.trans.ratio(sh.engaged)
+        sh.select(str(inputs["gear"]))
+        ratio = p.trans.ratio(sh.engaged)
+        x = self._x
+        if old_ratio != 0.0 and ratio == 0.0:
+            x[4] = old_ratio * x[2]  # the turbine keeps the speed the wheels gave it
+        u = (ratio, float(inputs["throttle"]), float(inputs["brake"]), float(inputs["steer"]),
+             float(inputs["lift"]), float(inputs["tilt"]))
+        try:
+            if self.integrator == "imex":
+                n = max(1, math.ceil(h / self.substep - 1e-9))
+                hs = h / n
+                for _ in range(n):
+                    x = imex_step(p, x, u, hs)
+            else:
+                x = self._radau(x, u, h)
+        except (ArithmeticError, ValueError) as exc:
+            return self._fail(f"numerical failure: {exc}", h)
+        if ratio != 0.0:
+            x[4] = ratio * x[2]
+        self._x = x
+        self._u = u
+        sh.advance(h)
+        self._advance_time(h)
+        if not all(math.isfinite(v) for v in x):
+            return self._fail("the state is not finite (NaN or overflow)", 0.0)
+        res = self._result("ok", None)
+        if res.status == "failed":
+            self._failed = res.reason
+        return res
+
+    def close(self) -> None:
+        self._closed = True
+
+    # ------------------------------------------------------------------ internals
+    def _idle_torque(self, x: list[float]) -> float:
+        p = self._p
+        _, aux = derivatives(p, x, (0.0, 0.0, 0.0, 0.0, 0.0, 0.0), want_aux=True)
+        return aux.tau_p + aux.tau_h
+
+    def _advance_time(self, h: float) -> None:
+        if self._h is None or self._h == h:
+            self._h = h
+            self._k += 1
+            self._t = self._k * h
+        else:
+            self._h = -1.0  # mixed step sizes: accumulate from here on
+            self._t += h
+
+    def _fail(self, reason: str, h: float) -> StepResult:
+        if h:
+            self._advance_time(h)
+        self._failed = reason
+        res = StepResult(self._t, {s.name: math.nan for s in self.spec.sensed},
+                         {s.name: math.nan for s in self.spec.telemetry}, "failed", reason)
+        return res
+
+    def _radau(self, x: list[float], u: tuple, h: float) -> list[float]:
+        from scipy.integrate import solve_ivp
+
+        p = self._p
+        scale = [10.0, 100.0, 1.0, 0.1, 10.0, 0.01, 0.01, 0.01, 0.1, 0.1, 0.01, 0.01,
+                 1e-4, 1e3, 1e3, 1e3, 1.0, 1.0]
+        atol = [self.rtol * s for s in scale]
+
+        def fun(_t, y):
+            return derivatives(p, list(y), u)[0]
+
+        sol = solve_ivp(fun, (0.0, h), x, method="Radau", rtol=self.rtol, atol=atol)
+        if not sol.success:
+            raise ArithmeticError(f"Radau failed: {sol.message}")
+        return [float(v) for v in sol.y[:, -1]]
+
+    def state(self) -> dict[str, float]:
+        """The state vector by name (for tests and the energy balance)."""
+        return dict(zip(STATE_NAMES, self._x))
+
+    def _result(self, status: str, reason: str | None) -> StepResult:
+        p = self._p
+        x = self._x
+        _, a = derivatives(p, x, self._u, want_aux=True)
+        link = p.link
+        we, _, _ww, v, _, tl, tt, vol, X, Y, psi, phi = x[:12]
+        beta = a.beta
+        eps = p.pile.local_slope(a.edge_x)
+        delta = math.atan2(a.w_e, a.u_e)
+        cpsi, spsi = math.cos(psi), math.sin(psi)
+        ex_w = X + cpsi * a.edge_fwd
+        ey_w = Y + spsi * a.edge_fwd
+        d_pile = p.toe_x - ex_w
+        if cpsi > 0.05:
+            d_pile /= cpsi
+        d_pile = max(-1e6, min(1e6, d_pile))
+        qx, qy = ex_w - p.truck_c[0], ey_w - p.truck_c[1]
+        qn = abs(qx * p.truck_n[0] + qy * p.truck_n[1]) - p.truck_half_w
+        qt = abs(qx * p.truck_t[0] + qy * p.truck_t[1]) - p.truck_half_l
+        d_truck = math.hypot(max(qn, 0.0), max(qt, 0.0))
+        half = 0.5 * p.wheelbase
+        cab_x, cab_y = X - half * cpsi, Y - half * spsi
+        pile_b = _wrap(math.atan2(-cab_y, p.toe_x - cab_x) - psi)
+        truck_b = _wrap(math.atan2(p.truck_c[1] - cab_y, p.truck_c[0] - cab_x) - psi)
+        slip = min(abs(a.slip), 1.0)
+        signals = {
+            "speed": v, "wheel_slip": slip, "engine_speed": we, "lift_angle": tl, "bucket_angle": beta,
+            "edge_x": a.edge_x, "edge_y": a.edge_y, "edge_depth": a.depth,
+            "edge_in_pile": 1.0 if a.depth > 0.0 else 0.0, "edge_bearing": delta, "pile_slope": eps,
+            "attack_angle": _wrap(delta - beta), "clearance_angle": eps - beta, "bucket_to_slope": beta - eps,
+            "bucket_fill": vol / p.pile.heaped,
+            "bucket_tilted_back": 1.0 if tt >= link.tilt_max - STOP_TOL else 0.0,
+            "bucket_dumped": 1.0 if tt <= link.tilt_min + STOP_TOL else 0.0,
+            "lift_at_top": 1.0 if tl >= link.lift_max - STOP_TOL else 0.0,
+            "lift_at_bottom": 1.0 if tl <= link.lift_min + STOP_TOL else 0.0,
+            "bucket_height": a.hinge_y, "heading": psi, "articulation": phi,
+            "distance_to_pile": d_pile, "distance_to_truck": d_truck,
+            "bucket_over_truck": 1.0 if a.over_truck else 0.0, "pile_bearing": pile_b, "truck_bearing": truck_b,
+            "gear_engaged": 1.0 if self._shift.in_gear else 0.0,
+        }
+        hs = a.hyd
+        telemetry = {
+            "engine_torque": a.tau_e, "power_engine": a.tau_e * we, "power_drivetrain": a.tau_p * we,
+            "power_hydraulics": a.tau_h * we, "fuel_rate": a.fuel, "converter_slip": 1.0 - a.sr,
+            "converter_speed_ratio": a.sr, "pump_displacement": hs.displacement, "pump_pressure": hs.pressure,
+            "lift_pressure": hs.lift_pressure, "tilt_pressure": hs.tilt_pressure, "tractive_force": a.f_t,
+            "digging_force": a.f_x, "payload_mass": p.density * vol, "delivered_mass": x[16],
+            "x": X, "y": Y,
+        }
+        signals = {k: float(val) for k, val in signals.items()}
+        telemetry = {k: float(val) for k, val in telemetry.items()}
+        info = {"fuel_kg": x[12], "energy_engine_J": x[13], "energy_drivetrain_J": x[14],
+                "energy_hydraulics_J": x[15], "spilled_kg": x[17], "front_axle_N": a.front,
+                "rear_axle_N": a.rear, "gear": self._shift.engaged}
+        if status == "ok":
+            if we < 0.5 * p.engine.w_low_idle:
+                status, reason = "failed", f"engine stalled ({we * 30 / math.pi:.0f} rpm)"
+            elif a.rear < 0.0 and a.depth <= 0.0 and a.edge_y > 0.05:
+                status, reason = "failed", f"machine tipped forward (rear axle load {a.rear / 1e3:.1f} kN)"
+            elif a.front < 0.0:
+                status, reason = "failed", f"machine tipped backward (front axle load {a.front / 1e3:.1f} kN)"
+        return StepResult(self._t, signals, telemetry, status, reason, info)
