@@ -20,6 +20,7 @@ from .errors import UsageError
 __all__ = ["ProgressBar", "default_ruleset", "parse_assignments", "register"]
 
 DEFAULT_RULESET = "short_loading_cycle.rules"
+MAX_ROWS = 10  # cycles shown in the result table (first and last halves beyond that)
 
 
 def register(subparsers) -> None:
@@ -100,7 +101,7 @@ class ProgressBar:
         self.enabled = force or bool(getattr(self.stream, "isatty", lambda: False)())
         self.guess = guess_cycle_s
         self.last_draw = 0.0
-        self.cycle_starts: dict[int, float] = {}
+        self.cycle_starts: dict[int, float] = {1: 0.0}  # the first cycle starts at t = 0
         self.shown = False
 
     def __call__(self, info: dict) -> None:
@@ -148,7 +149,12 @@ def _fmt(v, scale: float = 1.0, digits: int = 2) -> str:
 def result_table(summary: dict) -> str:
     """Per cycle: cycle time, fill time, payload, fuel; then the mean and the outcome."""
     rows = [("cycle", "time s", "fill s", "payload t", "fuel g")]
-    for c in summary.get("cycles", []):
+    cycles = list(summary.get("cycles", []))
+    shown = cycles if len(cycles) <= MAX_ROWS else cycles[: MAX_ROWS // 2] + [None] + cycles[-(MAX_ROWS // 2):]
+    for c in shown:
+        if c is None:
+            rows.append((f"... {len(cycles) - 2 * (MAX_ROWS // 2)} more", "", "", "", ""))
+            continue
         mark = "" if c.get("completed") else " (incomplete)"
         rows.append((f"{c.get('cycle')}{mark}", _fmt(c.get("cycle_time_s")), _fmt(c.get("fill_time_s")),
                      _fmt(c.get("payload_kg"), 1e-3), _fmt(c.get("fuel_g"), 1.0, 1)))

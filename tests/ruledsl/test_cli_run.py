@@ -1,0 +1,222 @@
+"""`ruledsl run` end to end: a real rule file through the language, the toy plant and the lumped plant."""
+
+from __future__ import annotations
+
+import io
+import json
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from plants.machine import Machine, Site
+from ruledsl.cli import main
+from ruledsl.cli_run import ProgressBar, default_ruleset, parse_assignments, result_table
+from ruledsl.errors import ConfigError, UsageError
+from ruledsl.run import RunInterrupted
+from ruledsl.runsetup import split_sets
+
+TOY = "tests.toyplant:ToyPlant"
+
+TOY_RULES = """\
+ruleset "toy"
+
+param push = 0.8
+param back_time = 0.5 s
+
+throttle = 0
+brake = 0
+lever = 0
+
+phase go initial:
+    gear = F
+    throttle = push
+    lever = 1
+    -> back after 1 s
+
+phase back:
+    gear = R
+    throttle = 0.3
+    lever = -1
+    -> go after back_time
+"""
+
+LOADER_RULES = """\
+ruleset "idle loader"
+
+param idle = 0.2
+
+throttle = 0
+brake = 0
+steer = 0
+lift = 0
+tilt = 0
+
+phase wait initial:
+    gear = N
+    throttle = idle
+    -> rev after 1 s
+
+phase rev:
+    gear = N
+    throttle = 0.5 ramp 2/s
+    -> wait after 1 s
+"""
+
+
+@pytest.fixture
+def toy_rules(tmp_path: Path) -> Path:
+    p = tmp_path / "toy.rules"
+    p.write_text(TOY_RULES)
+    return p
+
+
+def read(out: Path) -> tuple[dict, pd.DataFrame]:
+    return json.loads((out / "summary.json").read_text()), pd.read_parquet(out / "timeseries.parquet")
+
+
+def test_run_toy_rules_through_the_language(toy_rules, tmp_path, capsys):
+    out = tmp_path / "out"
+    rc = main(["run", str(toy_rules), "--plant", TOY, "--cycles", "2", "--out", str(out),
+               "--param", "back_time=1", "--param", "push=0.5"])
+    assert rc == 0
+    s, df = read(out)
+    assert s["completed"] and s["cycles_completed"] == 2
+    assert s["params"] == {"push": 0.5, "back_time": 1.0}
+    assert [c["cycle_time_s"] for c in s["cycles"]] == [2.0, 2.0]  # 1 s go + 1 s back (the --param)
+    assert set(df.loc[df["phase"] == "go", "throttle"]) == {0.5}
+    text = capsys.readouterr().out
+    assert "completed: 2 cycle(s) done" in text and f"output: {out}" in text
+
+
+def test_run_failure_exits_1(toy_rules, tmp_path, capsys):
+    out = tmp_path / "out"
+    rc = main(["run", str(toy_rules), "--plant", TOY, "--out", str(out), "--phase-limit", "0.5", "--quiet"])
+    assert rc == 1
+    s, df = read(out)
+    assert s["failure"] == "operator stuck in phase 'go' for 0.5 s"
+    assert len(df) == 25
+    assert capsys.readouterr().out == ""  # --quiet
+
+
+def test_usage_errors_exit_2(toy_rules, tmp_path, capsys):
+    assert main(["run", str(toy_rules), "--plant", TOY, "--out", str(tmp_path / "o"), "--param", "push"]) == 2
+    assert "expected NAME=VALUE" in capsys.readouterr().err
+    assert main(["run", str(toy_rules), "--plant", TOY, "--out", str(tmp_path / "o"), "--param", "push=fast"]) == 2
+    assert not (tmp_path / "o" / "summary.json").exists()
+
+
+def test_unknown_param_exits_1_with_suggestion(toy_rules, tmp_path, capsys):
+    assert main(["run", str(toy_rules), "--plant", TOY, "--out", str(tmp_path / "o"), "--param", "psh=1"]) == 1
+    assert "did you mean 'push'" in capsys.readouterr().err
+
+
+def test_interrupt_exits_130(toy_rules, tmp_path, monkeypatch, capsys):
+    import ruledsl.run as run_mod
+
+    def fake_run(spec, progress=None):
+        raise RunInterrupted({"completed": False, "failure": "interrupted", "cycles": [], "simulated_time_s": 1.0,
+                              "wall_time_s": 0.1})
+
+    monkeypatch.setattr(run_mod, "run", fake_run)
+    assert main(["run", str(toy_rules), "--plant", TOY, "--out", str(tmp_path / "o")]) == 130
+    captured = capsys.readouterr()
+    assert "FAILED: interrupted" in captured.out and "interrupted" in captured.err
+
+
+def test_default_out_dir_is_under_runs(toy_rules, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", str(toy_rules), "--plant", TOY, "--quiet", "--no-figures"]) == 0
+    (run_dir,) = list((tmp_path / "runs").iterdir())
+    assert run_dir.name.startswith("toy-tests_toyplant_ToyPlant-")
+    s = json.loads((run_dir / "summary.json").read_text())
+    assert "figures" not in s
+
+
+def test_default_ruleset_is_the_shipped_one():
+    p = default_ruleset()
+    assert p.name == "short_loading_cycle.rules" and p.is_file()
+
+
+def test_parse_assignments():
+    assert parse_assignments(["a=1", " b.c = x y "], "--set") == {"a": "1", "b.c": "x y"}
+    for bad in ("a", "=1"):
+        with pytest.raises(UsageError):
+            parse_assignments([bad], "--set")
+
+
+def test_progress_bar_only_on_a_tty():
+    quiet = io.StringIO()
+    bar = ProgressBar(quiet)
+    bar({"t": 1.0, "cycle": 1, "cycles": 2, "phase": "go", "wall_s": 0.1})
+    assert quiet.getvalue() == ""  # StringIO is no terminal
+    tty = io.StringIO()
+    bar = ProgressBar(tty, force=True)
+    bar({"t": 15.0, "cycle": 1, "cycles": 2, "phase": "fill", "wall_s": 0.5})
+    line = tty.getvalue()
+    assert line.startswith("\r[") and "cycle 1/2" in line and "fill" in line and "30.0x" in line
+    assert line.count("#") == 6  # (0 + 15/30) / 2 of 24 cells
+    bar({"done": True})
+    assert tty.getvalue().endswith("\r")
+
+
+def test_result_table_truncates_long_runs():
+    cycles = [{"cycle": i, "completed": True, "cycle_time_s": 30.0, "fill_time_s": 5.0, "payload_kg": 5400.0,
+               "fuel_g": 100.0} for i in range(1, 31)]
+    text = result_table({"cycles": cycles, "completed": True, "stop_reason": "30 cycle(s) done",
+                         "cycles_completed": 30, "cycle_time_s": 30.0, "simulated_time_s": 900.0, "wall_time_s": 9.0})
+    assert "... 20 more" in text and "5.40" in text and text.count("\n") < 16
+
+
+def test_split_sets_routes_to_machine_or_site():
+    m, s = split_sets({"engine.inertia_kgm2": "3", "pile.slope_deg": "30", "site.truck.distance_m": "9",
+                       "name": "y"}, Machine, Site)
+    assert m == {"engine.inertia_kgm2": "3", "name": "y"}  # a field both models have goes to the machine
+    assert s == {"pile.slope_deg": "30", "truck.distance_m": "9"}
+    _, s = split_sets({"site.name": "z"}, Machine, Site)
+    assert s == {"name": "z"}
+    m, _ = split_sets({"machine.name": "x"}, Machine, Site)
+    assert m == {"name": "x"}
+    with pytest.raises(ConfigError, match=r"--set engin\.x: no machine or site field 'engin' \(did you mean 'engine'\?\)"):
+        split_sets({"engin.x": "1"}, Machine, Site)
+
+
+# ---------------------------------------------------------------------------------- lumped plant
+
+
+@pytest.fixture
+def loader_rules(tmp_path: Path) -> Path:
+    p = tmp_path / "idle.rules"
+    p.write_text(LOADER_RULES)
+    return p
+
+
+def test_lumped_run_with_machine_site_and_set(loader_rules, tmp_path):
+    out = tmp_path / "weak"
+    rc = main(["run", str(loader_rules), "--machine", "medium-weak-converter", "--set", "engine.inertia_kgm2=3",
+               "--set", "pile.slope_deg=30", "--out", str(out), "--no-figures", "--quiet"])
+    assert rc == 0
+    s, df = read(out)
+    assert s["plant"] == "lumped" and s["machine"] == "medium-weak-converter" and s["site"] == "default"
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["machine"]["converter"]["K_scale"] == 1.16
+    assert cfg["machine"]["engine"]["inertia_kgm2"] == 3.0
+    assert cfg["site"]["pile"]["slope_deg"] == 30.0
+    for key in ("cycle_time_s", "fill_time_s", "payload_kg", "fill_factor", "fuel_g", "energy_drivetrain_kJ",
+                "energy_hydraulics_kJ", "mean_engine_speed_rpm", "phase_durations_s"):
+        assert key in s and key in s["cycles"][0], key
+    assert s["cycles"][0]["cycle_time_s"] == 2.0
+    # every input, signal and telemetry channel of the wheel-loader contract is a column
+    from plants.contract import INPUTS, SIGNALS
+
+    assert list(df.columns[3 : 3 + len(INPUTS) + len(SIGNALS)]) == [i.name for i in INPUTS] + [x.name for x in SIGNALS]
+    assert s["fuel_g"] > 0
+
+
+def test_lumped_bad_machine_file_names_file_and_field(loader_rules, tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('extends = "medium"\n[engine]\ninertia_kgm2 = 0\n')
+    rc = main(["run", str(loader_rules), "--machine", str(bad), "--out", str(tmp_path / "o"), "--quiet"])
+    assert rc == 1
+    err = capsys.readouterr().err
+    assert f"{bad}:3:1: error: field 'engine.inertia_kgm2': Input should be greater than 0" in err
