@@ -273,7 +273,9 @@ class _Gen:
             for j, (_, _, s) in enumerate(ovs):
                 if s is not None:
                     em.emit(f"if _win != {j!r}: st[{s!r}] = {v}")
-        if ci in self.need_prev:
+        if ci in self.need_prev and not numpy:
+            # the batch stores these itself after all transitions (see BatchOperator.step): a
+            # numpy phase also evaluates the operators that are leaving it this step
             em.emit(f"{em.slot(ci)} = {v}")
         return v
 
@@ -346,5 +348,6 @@ def compile_ruleset(checked: ast.CheckedRuleset, *, only_rule: tuple[str, str] |
         static_steps=tuple((s, params_in(s.x0, gen.kinds) + params_in(s.x1, gen.kinds)) for s in static_steps),
         static_rates=tuple((r, params_in(r, gen.kinds)) for r in gen.rates if is_static(r, gen.kinds)),
         code_signals=frozenset(gen.read),
+        prev_channels=tuple(sorted(gen.need_prev)),
         only_rule=only_rule,
     )

@@ -50,6 +50,7 @@ class CompiledRuleset:
     static_steps: tuple
     static_rates: tuple
     code_signals: frozenset = frozenset()
+    prev_channels: tuple = ()  # channels whose last value a ramp may start from
     only_rule: tuple | None = None
     overrides: Mapping[str, float] = field(default_factory=dict)  # param defaults set by load(params=)
 
@@ -392,6 +393,8 @@ class BatchOperator:
                         self._run(int(k), signals, None if len(sub) == n else sub, t, 0.0, 0.0, False, outs)
         except KeyError as exc:
             raise _signal_error(exc) from None
+        for ci in self.compiled.prev_channels:
+            self._S[ci] = outs[ci]
         return dict(zip(self.compiled.channels, outs))
 
     def _enter(self, idx: np.ndarray, tg: np.ndarray, t: float) -> None:
