@@ -31,9 +31,12 @@ from __future__ import annotations
 
 import math
 import os
+import signal
+import threading
 import time
 import traceback
 from collections.abc import Callable
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -157,8 +160,15 @@ def run(
         params = resolve_params(compiled, spec.params)
         op = compiled.operator(params)
         rec, state = _simulate(plant, op, machine, site, spec, progress)
-        summary = _summarise(rec, state, spec, pspec, compiled, machine, site, params, wall0)
-        _write_outputs(rec, summary, spec, pspec, plant, machine, site, state)
+        with _deferred_interrupt() as interrupted:  # Ctrl-C now waits until the data is on disk
+            summary = _summarise(rec, state, spec, pspec, compiled, machine, site, params, wall0)
+            df = summary.pop("_frame")
+            _write_data(df, summary, spec, machine, site)
+        late = interrupted()
+        if _write_extras(df, summary, spec, pspec, plant, machine, site, skip_figures=state.interrupted or late):
+            late = True
+        if late and not state.interrupted:
+            state.interrupted = True  # the run itself finished: completed stays as it is
     finally:
         if own:
             plant.close()
@@ -427,8 +437,26 @@ def _averages(done: list[dict]) -> dict[str, Any]:
 # Writing
 
 
-def _write_outputs(rec, summary: dict, spec: RunSpec, pspec, plant, machine, site, st: _State) -> None:
-    df = summary.pop("_frame")
+@contextmanager
+def _deferred_interrupt():
+    """Hold SIGINT while the block runs (main thread only); yields ``() -> bool``: was there one?"""
+    if threading.current_thread() is not threading.main_thread():
+        yield lambda: False
+        return
+    hits: list[int] = []
+    try:
+        old = signal.signal(signal.SIGINT, lambda signum, frame: hits.append(signum))
+    except (ValueError, OSError):  # no signals here (embedded interpreter)
+        yield lambda: False
+        return
+    try:
+        yield lambda: bool(hits)
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+def _write_data(df, summary: dict, spec: RunSpec, machine, site) -> None:
+    """timeseries.parquet, config.json and summary.json, each atomically, in that order."""
     if spec.out is None:
         return
     out = Path(spec.out)
@@ -438,13 +466,22 @@ def _write_outputs(rec, summary: dict, spec: RunSpec, pspec, plant, machine, sit
         write_parquet(out / TIMESERIES, df)
         files.append(TIMESERIES)
     write_json(out / CONFIG, {"run": _spec_dict(spec), "machine": _dump(machine), "site": _dump(site)})
-    files.append(CONFIG)
-    files.append(SUMMARY)
+    files += [CONFIG, SUMMARY]
     summary["outputs"] = files
-    write_json(out / SUMMARY, summary)  # the data is safe from here on
+    write_json(out / SUMMARY, summary)
 
-    changed = False
-    if spec.figures and not st.interrupted and len(df):
+
+def _write_extras(df, summary: dict, spec: RunSpec, pspec, plant, machine, site, *, skip_figures: bool) -> bool:
+    """Figures and the plant's artifacts, then summary.json again.  True if Ctrl-C cut them short.
+
+    A failing figure or artifact is recorded in the summary (``figure_error``, ``artifact_error``)
+    and never loses the data written before.
+    """
+    if spec.out is None:
+        return False
+    out = Path(spec.out)
+    changed = interrupted = False
+    if spec.figures and not skip_figures and len(df):
         t0 = time.perf_counter()
         try:
             draw = pspec.resolve("figures")
@@ -455,7 +492,7 @@ def _write_outputs(rec, summary: dict, spec: RunSpec, pspec, plant, machine, sit
                 changed = True
         except KeyboardInterrupt:
             summary["figure_error"] = "interrupted"
-            changed = True
+            changed = interrupted = True
         except Exception as exc:  # noqa: BLE001 - a figure bug must not lose the data
             summary["figure_error"] = f"{type(exc).__name__}: {exc}"
             changed = True
@@ -464,11 +501,17 @@ def _write_outputs(rec, summary: dict, spec: RunSpec, pspec, plant, machine, sit
     if callable(artifacts):
         try:
             summary["artifacts"] = [Path(p).name for p in (artifacts(out) or [])]
+        except KeyboardInterrupt:
+            summary["artifact_error"] = "interrupted"
+            interrupted = True
         except Exception as exc:  # noqa: BLE001 - same for the plant's own artifacts
             summary["artifact_error"] = f"{type(exc).__name__}: {exc}"
         changed = True
     if changed:
-        write_json(out / SUMMARY, summary)
+        with _deferred_interrupt() as late:
+            write_json(out / SUMMARY, summary)
+        interrupted = interrupted or late()
+    return interrupted
 
 
 def _dump(model: Any) -> Any:

@@ -282,3 +282,36 @@ def test_atomic_write_keeps_old_file_on_error(tmp_path):
 def test_write_json_makes_nan_null(tmp_path):
     p = write_json(tmp_path / "x.json", {"a": float("nan"), "b": np.float64(2.5), "c": (1, np.int64(2))})
     assert json.loads(p.read_text()) == {"a": None, "b": 2.5, "c": [1, 2]}
+
+
+def test_ctrl_c_while_writing_waits_for_the_data(tmp_path, monkeypatch):
+    import signal
+
+    import ruledsl.run as run_mod
+
+    real = run_mod.write_parquet
+
+    def interrupted_write(path, df):
+        os.kill(os.getpid(), signal.SIGINT)  # arrives mid-write: must be held until the files exist
+        return real(path, df)
+
+    monkeypatch.setattr(run_mod, "write_parquet", interrupted_write)
+    with pytest.raises(RunInterrupted) as info:
+        go(tmp_path, cycles=1)
+    assert info.value.summary["completed"] is True  # the run itself had finished
+    assert len(frame(tmp_path)) == 75 and summary_file(tmp_path)["completed"] is True
+    assert "figures" not in summary_file(tmp_path)  # no figures after Ctrl-C
+
+
+def test_ctrl_c_while_drawing_keeps_data_and_says_so(tmp_path, monkeypatch):
+    import tests.toyplant as toy
+
+    def slow_figures(df, summary, out_dir, *, machine, site):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(toy, "toy_figures", slow_figures)
+    with pytest.raises(RunInterrupted):
+        go(tmp_path)
+    s = summary_file(tmp_path)
+    assert s["figure_error"] == "interrupted" and s["completed"] is True
+    assert len(frame(tmp_path)) == 75
