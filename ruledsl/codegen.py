@@ -42,6 +42,8 @@ def ident(name: object, span: Span | None = None) -> str:
 
 def num(x: float) -> str:
     """A float literal that reads back as exactly ``x`` (``repr`` of a float never injects text)."""
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        raise CheckError(f"a number was expected, got {type(x).__name__}")
     x = float(x)
     if not math.isfinite(x):
         return f"float({str(x)!r})"  # 'nan', 'inf', '-inf': fixed words, not user text
