@@ -26,6 +26,7 @@ from typing import Any
 
 from .errors import UsageError
 from .executors import DEFAULT_RUNNER, RunTask, _plant_for, execute
+from .runsetup import load_configs
 
 __all__ = ["KPI_ORDER", "compare", "comparison_markdown", "kpi_table", "machine_labels"]
 
@@ -158,12 +159,10 @@ def compare(ruleset: str, machines: Sequence[str], out_dir: str | os.PathLike, *
     options = dict(plant_options or {})
     plant_obj = _plant_for(plant, options)
     spec = plant_obj.spec
-    loader = spec.resolve("config_loader")
     labels = machine_labels(machines)
     models: dict[str, Any] = {}
-    if loader is not None:  # catch a misspelt machine before anything runs
-        for label, ref in zip(labels, machines):
-            models[label] = loader("machine", ref, dict(sets or {}))
+    for label, ref in zip(labels, machines):  # a misspelt machine or field stops before any run
+        models[label], _site = load_configs(spec, ref, site, dict(sets or {}))
     summaries: dict[str, dict[str, Any] | None] = {}
     refs = dict(zip(labels, machines))
     for label, ref in zip(labels, machines):

@@ -141,6 +141,33 @@ def _drop_plant(name: str, options: dict[str, Any]) -> None:
             plant.close()
 
 
+_COMPILED: dict[tuple, Any] = {}
+
+
+def _compiled_for(task: RunTask, plant: Any) -> dict[str, Any]:
+    """``{"compiled": ...}`` for the default runner: the ruleset parsed once per worker and file version.
+
+    Params are not part of the compiled code, so every run of a sweep shares it.  Anything odd
+    (a missing file, another runner) returns ``{}`` and leaves loading to the runner, which
+    reports the problem in its own words.
+    """
+    if task.runner != DEFAULT_RUNNER:
+        return {}
+    try:
+        st = os.stat(task.ruleset)
+    except OSError:
+        return {}
+    key = (os.path.abspath(task.ruleset), st.st_mtime_ns, st.st_size, plant.spec.name, id(plant.spec))
+    compiled = _COMPILED.get(key)
+    if compiled is None:
+        from .runsetup import load_ruleset
+
+        compiled = load_ruleset(task.ruleset, plant.spec)
+        _COMPILED.clear()  # one ruleset per sweep: keep the cache from growing
+        _COMPILED[key] = compiled
+    return {"compiled": compiled}
+
+
 def worker_name() -> str:
     """Where this code runs: the Dask worker's address, else host:pid."""
     try:
@@ -165,7 +192,7 @@ def execute(task: RunTask) -> dict[str, Any]:
         plant = _plant_for(task.plant, task.plant_options)
         runner = _resolve(task.runner)
         os.makedirs(task.out_dir, exist_ok=True)
-        summary = runner(build_run_spec(task), plant=plant)
+        summary = runner(build_run_spec(task), plant=plant, **_compiled_for(task, plant))
         ok = bool(summary.get("completed"))
         error = None if ok else str(summary.get("failure") or "run did not complete")
     except RuledslError as exc:

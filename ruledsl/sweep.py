@@ -344,7 +344,7 @@ def make_tasks(plan: Plan, points: Iterable[RunPoint], ruleset: str, out_dir: st
                 sets[k[4:]] = _toml_text(v)
         tasks.append(RunTask(
             run_id=pt.run_id,
-            ruleset=str(ruleset),
+            ruleset=os.path.abspath(ruleset),  # workers may start elsewhere
             plant=plan.plant,
             machine=pt.values.get("machine", plan.machine),
             site=pt.values.get("site", plan.site),
@@ -502,6 +502,7 @@ class SweepReport:
     ran: int = 0
     failed: int = 0
     wall_time_s: float = 0.0
+    handling_s: float = 0.0  # spent in this process on results: journal, table, progress
     table: Path | None = None
     failures: list[tuple[str, str]] = field(default_factory=list)
 
@@ -548,6 +549,7 @@ def run_sweep(plan: Plan, ruleset: str | os.PathLike, out_dir: str | os.PathLike
                 inflight[executor_handle.submit(execute, task)] = task
             finished, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
             for fut in finished:
+                t_handle = time.perf_counter()
                 task = inflight.pop(fut)
                 try:
                     result = fut.result()
@@ -561,10 +563,13 @@ def run_sweep(plan: Plan, ruleset: str | os.PathLike, out_dir: str | os.PathLike
                     report.failures.append((task.run_id, str(result.get("error"))))
                 if progress:
                     progress(report.skipped + report.ran, failed_before + report.failed, report.total)
+                report.handling_s += time.perf_counter() - t_handle
     finally:
         for fut in inflight:
             fut.cancel()
+        t_handle = time.perf_counter()
         store.flush()
+        report.handling_s += time.perf_counter() - t_handle
         report.wall_time_s = time.perf_counter() - t0
     return report
 

@@ -1,24 +1,23 @@
-"""A toy plant and a toy runner for the study tests (sweep, compare, Dask).
+"""A toy plant and ruleset for the study tests (sweep, compare, Dask), run by the real runner.
 
-``ToyPlant`` is a cart pushed along a straight track: force ``throttle * force_N`` on
-``mass_kg``, integrated exactly (constant acceleration over a step), so the time to reach the goal
-is known by hand: ``t = sqrt(2 * goal_m * mass_kg / (throttle * force_N))``, and the work done
-equals the kinetic energy at the goal.  It honours ``ruledsl.plant`` (``check_plant`` passes).
+``ToyPlant`` is a cart on a straight track: force ``(throttle - brake) * force_N`` on
+``mass_kg``, integrated exactly (constant acceleration over a step).  ``TOY_RULES`` pushes it with
+``throttle = push`` until it reaches the goal, then pulls it back with ``brake = push`` until it is
+behind the start, which re-enters the initial phase: one cycle.  By hand, with
+``t1 = sqrt(2 d m / (u F))`` (d = ``goal_m``, u = ``push``): the cycle takes ``t1 (2 + sqrt 2)``
+(the way back solves ``d + v1 t - a t^2 / 2 = 0`` with ``v1 = a t1``), and the work done is
+``2 u F d`` (it is all kinetic energy at the end).  Each is met to within the operator's steps.
 
-``toy_run`` has the shape of ``ruledsl.run.run`` (``run(spec, *, plant=None)`` -> summary dict and
-a ``summary.json`` in ``spec.out``) but drives the cart open loop with ``params["throttle"]``, so
-the sweep machinery can be tested on its own: ``params["sleep_s"]`` makes a run slow (interrupt
-tests) and ``params["crash"]`` makes it raise.  Importable as ``tests.studies_toy`` by worker
-processes started with the repository root on ``PYTHONPATH``.
+Machine fields make a run misbehave on cue (for sweep failure tests, as ``set.machine.*`` axes):
+``raise_at_s`` (the plant raises RuntimeError), ``fail_at_s`` (the step fails with a reason),
+``slow_reset_s`` (reset sleeps: slow runs for the interrupt tests).  Importable as
+``tests.studies_toy`` by worker processes started with the repository root on ``PYTHONPATH``.
 """
 
 from __future__ import annotations
 
-import json
 import math
-import os
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +35,9 @@ class ToyMachine(BaseModel):
     name: str = "toy"
     mass_kg: float = Field(1000.0, gt=0)
     force_N: float = Field(2000.0, gt=0)
+    raise_at_s: float | None = None
+    fail_at_s: float | None = None
+    slow_reset_s: float = Field(0.0, ge=0)
 
 
 class ToySite(BaseModel):
@@ -90,10 +92,13 @@ def load_config(kind: str, ref: str | None = None, overrides: dict[str, str] | N
 
 
 def cycle_kpis(df, *, machine=None, site=None, rate=None) -> dict[str, float]:
-    """Work done (kJ) and fuel (g) of one cycle, from the recorded power."""
+    """Work done (kJ) and fuel (g) of one cycle, from the recorded power.
+
+    Also ``plant_builds``: how many ToyPlants this process has built so far (the worker cache test).
+    """
     h = 1.0 / rate if rate else float(df["t"].diff().median())
     work = float(df["power"].sum()) * h
-    return {"energy_kJ": work / 1e3, "fuel_g": work / (ETA * LHV) * 1e3}
+    return {"energy_kJ": work / 1e3, "fuel_g": work / (ETA * LHV) * 1e3, "plant_builds": ToyPlant.builds}
 
 
 SPEC = PlantSpec(
@@ -133,7 +138,10 @@ class ToyPlant:
             raise PlantError("toy plant is closed")
         self.m = machine or ToyMachine()
         self.s = site or ToySite()
+        if self.m.slow_reset_s:
+            time.sleep(self.m.slow_reset_s)
         self._k = 0
+        self._failed = False
         self._state = (0.0, 0.0, 0.0)
         return self._result(0.0)
 
@@ -146,11 +154,14 @@ class ToyPlant:
         )
 
     def step(self, inputs, h: float) -> StepResult:
-        if self._closed or self._state is None:
-            raise PlantError("toy plant: step() before reset() or after close()")
+        if self._closed or self._state is None or self._failed:
+            raise PlantError("toy plant: step() before reset(), after close() or after a failure")
         validate_step(self.spec, h)
         validate_inputs(self.spec, inputs)
         self._h = h
+        t = (self._k + 1) * h
+        if self.m.raise_at_s is not None and t >= self.m.raise_at_s:
+            raise RuntimeError(f"the toy was told to raise at {self.m.raise_at_s} s")
         x, v, _ = self._state
         f = (inputs["throttle"] - inputs["brake"]) * self.m.force_N
         a = f / self.m.mass_kg
@@ -158,84 +169,42 @@ class ToyPlant:
         v2 = v + a * h
         self._k += 1
         self._state = (x2, v2, 0.0)
-        return self._result(f * (x2 - x) / h)  # mean power over the step: work / h
+        r = self._result(f * (x2 - x) / h)  # mean power over the step: work / h
+        if self.m.fail_at_s is not None and t >= self.m.fail_at_s:
+            self._failed = True
+            r.status, r.reason = "failed", f"the toy was told to fail at {self.m.fail_at_s} s"
+        return r
 
     def close(self) -> None:
         self._closed = True
 
 
-# ------------------------------------------------------------------------------------------------
-# A runner of the real runner's shape, open loop
+TOY_RULES = """\
+ruleset "toy shuttle"
+
+param push = 1.0
+
+throttle = 0
+brake = 0
+
+phase forth initial:
+    throttle = push
+    -> back when at_goal
+
+phase back:
+    brake = push
+    -> forth when position < 0 m
+"""
 
 
-@dataclass
-class RunSpec:
-    ruleset: str
-    plant: str = "tests.studies_toy:ToyPlant"
-    machine: str | None = None
-    site: str | None = None
-    cycles: int = 1
-    params: dict[str, Any] = field(default_factory=dict)
-    sets: dict[str, str] = field(default_factory=dict)
-    seed: int = 0
-    rate: float = 50.0
-    out: str | None = None
-    keep_timeseries: bool = False
-    figures: bool = False
-    plant_options: dict[str, Any] = field(default_factory=dict)
+def write_rules(directory: Path) -> Path:
+    """The toy ruleset as a file in ``directory``."""
+    p = Path(directory) / "toy.rules"
+    p.write_text(TOY_RULES)
+    return p
 
 
-def hand_time(mass_kg: float, force_N: float, goal_m: float, throttle: float) -> float:
-    return math.sqrt(2 * goal_m * mass_kg / (throttle * force_N))
-
-
-def toy_run(spec: RunSpec, *, plant: ToyPlant | None = None, progress=None) -> dict[str, Any]:
-    """Push the cart to the goal with a constant throttle; return a run summary."""
-    t0 = time.perf_counter()
-    params = {k: float(v) for k, v in spec.params.items()}
-    if params.get("sleep_s"):
-        time.sleep(params["sleep_s"])
-    if params.get("crash"):
-        raise RuntimeError("the toy was asked to crash")
-    machine = load_config("machine", spec.machine, spec.sets)
-    site = load_config("site", spec.site, spec.sets)
-    plant = plant or ToyPlant()
-    h = 1.0 / spec.rate
-    u = {"throttle": params.get("throttle", 1.0), "brake": 0.0}
-    r = plant.reset(machine, site, seed=spec.seed)
-    rows = []
-    limit = params.get("time_limit_s", 60.0)
-    failure = None
-    while not r.signals["at_goal"]:
-        if r.t >= limit:
-            failure = f"the cart did not reach the goal in {limit} s"
-            break
-        r = plant.step(u, h)
-        rows.append({"t": r.t, "power": r.telemetry["power"]})
-    import pandas as pd
-
-    kpis = cycle_kpis(pd.DataFrame(rows), rate=spec.rate) if rows else {}
-    summary = {
-        "completed": failure is None,
-        "failure": failure,
-        "ruleset": spec.ruleset,
-        "plant": "toy",
-        "machine": machine.name,
-        "site": site.name,
-        "seed": spec.seed,
-        "cycles": [dict(cycle_time_s=r.t, **kpis)] if failure is None else [],
-        "cycle_time_s": r.t if failure is None else None,
-        **kpis,
-        "final_speed_m_s": r.signals["speed"],
-        "params": params,
-        "simulated_time_s": r.t,
-        "wall_time_s": time.perf_counter() - t0,
-        "pid": os.getpid(),
-        "plant_builds": ToyPlant.builds,
-    }
-    if spec.out:
-        Path(spec.out).mkdir(parents=True, exist_ok=True)
-        Path(spec.out, "summary.json").write_text(json.dumps(summary, indent=2))
-        if spec.keep_timeseries:
-            pd.DataFrame(rows).to_parquet(Path(spec.out, "timeseries.parquet"))
-    return summary
+def hand_cycle(mass_kg: float, force_N: float, goal_m: float, push: float) -> tuple[float, float]:
+    """(cycle time s, work J) of one shuttle by hand (see the module docstring)."""
+    t1 = math.sqrt(2 * goal_m * mass_kg / (push * force_N))
+    return t1 * (2 + math.sqrt(2)), 2 * push * force_N * goal_m

@@ -1,8 +1,8 @@
 """``ruledsl compare``: one ruleset on several machines, the comparison files, the load-duty figure.
 
-The machines are toy carts (``tests.studies_toy``): the time to push a cart over a distance d with
-force F is ``sqrt(2 d m / F)``, so doubling the mass makes the cycle sqrt(2) times longer and the
-work to the goal (F d) the same.  Those are the changes the comparison must report.
+The machines are toy carts run by the real runner (``tests.studies_toy``): a shuttle cycle takes
+``(2 + sqrt 2) sqrt(2 d m / (u F))``, so doubling the mass makes it sqrt(2) times longer, and the
+work (``2 u F d``) stays the same.  Those are the changes the comparison must report.
 """
 
 from __future__ import annotations
@@ -15,15 +15,16 @@ import pytest
 
 from plants.machine import Engine
 from plants.report_compare import RAD_S_TO_RPM, draw_comparison, full_load_torque, load_duty
+from ruledsl.cli import main
 from ruledsl.compare import compare, comparison_markdown, kpi_table, machine_labels
 from ruledsl.errors import ConfigError, UsageError
+from tests.studies_toy import hand_cycle, write_rules
 
 TOY = "tests.studies_toy:ToyPlant"
-RUNNER = "tests.studies_toy:toy_run"
 
 
 def run_compare(tmp_path, machines, **kw):
-    return compare(str(tmp_path / "toy.rules"), machines, tmp_path / "cmp", plant=TOY, runner=RUNNER, **kw)
+    return compare(str(write_rules(tmp_path)), machines, tmp_path / "cmp", plant=TOY, **kw)
 
 
 def test_compare_reports_the_hand_calculated_changes(tmp_path):
@@ -33,10 +34,13 @@ def test_compare_reports_the_hand_calculated_changes(tmp_path):
     light, heavy = listing
     assert (light["name"], heavy["name"]) == ("toy", "toy-heavy")
     assert light["machine_ref"] == "toy" and light["completed"] and heavy["completed"]
-    # the time to the goal scales with sqrt(mass) (to within one 20 ms step), the work does not
-    ratio = heavy["cycle_time_s"] / light["cycle_time_s"]
-    assert ratio == pytest.approx(math.sqrt(2.0), abs=0.02 / light["cycle_time_s"] * 2)
-    assert heavy["energy_kJ"] == pytest.approx(light["energy_kJ"], rel=0.02)
+    # the cycle time scales with sqrt(mass), the work does not.  The way out ends up to one 20 ms
+    # step late, which the way back carries (2 + sqrt 2) times; the way back ends up to a step late.
+    for row, mass in ((light, 1000.0), (heavy, 2000.0)):
+        t, work = hand_cycle(mass, 2000.0, 10.0, 1.0)
+        assert t <= row["cycle_time_s"] <= t + (3 + math.sqrt(2)) * 0.02
+        assert row["energy_kJ"] * 1e3 == pytest.approx(work, rel=0.02)
+    assert heavy["cycle_time_s"] / light["cycle_time_s"] == pytest.approx(math.sqrt(2.0), rel=0.01)
     md = (out / "comparison.md").read_text()
     change = (heavy["cycle_time_s"] - light["cycle_time_s"]) / light["cycle_time_s"] * 100
     row = next(line for line in md.splitlines() if line.startswith("| cycle_time_s |"))
@@ -60,12 +64,26 @@ def test_compare_needs_two_machines(tmp_path):
 
 
 def test_a_failed_run_stays_in_the_comparison(tmp_path):
-    listing = run_compare(tmp_path, ["toy", "toy-heavy"], params={"time_limit_s": "3.0"},
-                          sets={"site.goal_m": "10.0"})
-    # light: sqrt(2*10*1000/2000) = 3.16 s > 3 s limit as well; both fail with the reason
+    listing = run_compare(tmp_path, ["toy", "toy-heavy"], sets={"machine.fail_at_s": "1.0"})
     assert [r["completed"] for r in listing] == [False, False]
     md = (tmp_path / "cmp" / "comparison.md").read_text()
-    assert "**failed**: the cart did not reach the goal in 3.0 s" in md
+    assert "**failed**: " in md and "the toy was told to fail at 1.0 s" in md
+
+
+def test_compare_command_writes_everything_and_exits_0(tmp_path, capsys):
+    rules = write_rules(tmp_path)
+    code = main(["compare", str(rules), "--plant", TOY, "--machine", "toy", "--machine", "toy-heavy",
+                 "--param", "push=0.5", "--out", str(tmp_path / "c"), "--quiet"])
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "| cycle_time_s |" in text and "toy-heavy vs toy" in text
+    rows = json.loads((tmp_path / "c" / "comparison.json").read_text())
+    assert [r["params"]["push"] for r in rows] == [0.5, 0.5]
+    assert {p.name for p in (tmp_path / "c").iterdir()} >= {"comparison.json", "comparison.md", "kpi_bars.png", "runs"}
+    assert main(["compare", str(rules), "--plant", TOY, "--machine", "toy", "--quiet"]) == 2
+    assert main(["compare", str(rules), "--plant", TOY, "--machine", "toy", "--machine", "toy",
+                 "--set", "machine.mass_kg=-1", "--quiet", "--out", str(tmp_path / "bad")]) == 1
+    assert "mass_kg" in capsys.readouterr().err
 
 
 def test_machine_labels_are_short_and_unique():

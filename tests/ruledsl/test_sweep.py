@@ -1,8 +1,8 @@
 """Sweeps: plan parsing and errors, expansion, stable run ids, the results table, failures, resume.
 
-The runs use the toy cart of ``tests.studies_toy`` driven open loop by ``toy_run`` (the runner's
-shape), so every KPI in the table can be checked against a hand calculation:
-``t = sqrt(2 d m / (u F))`` to the goal, work = kinetic energy at the goal, fuel = work / (eta LHV).
+The runs go through the real runner with the toy cart and ruleset of ``tests.studies_toy``, so
+every KPI in the table can be checked against a hand calculation (cycle time ``t1 (2 + sqrt 2)``,
+work ``2 u F d``, fuel = work / (eta LHV)).
 """
 
 from __future__ import annotations
@@ -23,11 +23,10 @@ import pytest
 from ruledsl.errors import ConfigError
 from ruledsl.executors import local_pool
 from ruledsl.sweep import ResultStore, expand, parse_plan, run_id, run_sweep, summary_columns
-from tests.studies_toy import ETA, LHV, hand_time
+from tests.studies_toy import ETA, LHV, hand_cycle, write_rules
 
 ROOT = Path(__file__).resolve().parents[2]
 TOY = "tests.studies_toy:ToyPlant"
-RUNNER = "tests.studies_toy:toy_run"
 H = 1 / 50.0
 
 
@@ -173,19 +172,18 @@ def test_summary_columns_flatten_tables_and_keep_sweep_columns_free():
 
 
 PLAN = """
-    [params]
-    throttle = 1.0
     [grid]
     machine = ["toy", "toy-heavy"]
-    "param.throttle" = [0.5, 1.0]
+    "param.push" = [0.5, 1.0]
     "set.site.goal_m" = [2.0, 8.0]
 """
 
 
 def sweep(tmp_path, body=PLAN, workers=2, **kw):
     plan = parse_plan(plan_text(body), str(tmp_path / "plan.toml"))
+    rules = write_rules(tmp_path)
     with local_pool(workers) as handle:
-        rep = run_sweep(plan, str(tmp_path / "toy.rules"), tmp_path / "out", handle, runner=RUNNER, **kw)
+        rep = run_sweep(plan, str(rules), tmp_path / "out", handle, **kw)
     return plan, rep
 
 
@@ -193,20 +191,23 @@ def test_sweep_table_holds_every_run_with_hand_checked_kpis(tmp_path):
     plan, rep = sweep(tmp_path)
     assert (rep.total, rep.ran, rep.failed, rep.skipped) == (8, 8, 0, 0)
     df = pd.read_parquet(tmp_path / "out" / "results.parquet")
-    assert list(df.columns[:8]) == ["run_id", "machine", "param.throttle", "set.site.goal_m",
+    assert list(df.columns[:8]) == ["run_id", "machine", "param.push", "set.site.goal_m",
                                     "status", "error", "wall_time_s", "worker"]
     assert list(df["run_id"]) == [p.run_id for p in expand(plan)]
     assert (df["status"] == "ok").all() and df["error"].isna().all()
-    for row in df.itertuples(index=False):
-        mass = 2000.0 if row.machine == "toy-heavy" else 1000.0
-        u, goal = row._2, row._3
-        t = hand_time(mass, 2000.0, goal, u)
-        assert t <= row.cycle_time_s < t + H + 1e-9  # the first grid step at or past the goal
-        # work done = kinetic energy at the end (exact integration of constant force)
-        assert row.energy_kJ * 1e3 == pytest.approx(0.5 * mass * row.final_speed_m_s**2, rel=1e-9)
-        assert row.fuel_g == pytest.approx(row.energy_kJ * 1e3 / (ETA * LHV) * 1e3, rel=1e-12)
-        summary = json.loads((tmp_path / "out" / "runs" / row.run_id / "summary.json").read_text())
-        assert summary["cycle_time_s"] == row.cycle_time_s
+    for row in df.to_dict("records"):
+        mass = 2000.0 if row["machine"] == "toy-heavy" else 1000.0
+        t, work = hand_cycle(mass, 2000.0, row["set.site.goal_m"], row["param.push"])
+        # The way out ends up to a step late, which the way back carries (2 + sqrt 2) times, and the
+        # way back ends up to one more step late.
+        assert t <= row["cycle_time_s"] <= t + (3 + math.sqrt(2)) * H
+        assert row["energy_kJ"] * 1e3 == pytest.approx(work, rel=0.03)
+        assert row["fuel_g"] == pytest.approx(row["energy_kJ"] * 1e3 / (ETA * LHV) * 1e3, rel=1e-12)
+        assert row["params.push"] == row["param.push"]  # the runner used the axis value
+        summary = json.loads((tmp_path / "out" / "runs" / row["run_id"] / "summary.json").read_text())
+        assert summary["cycle_time_s"] == row["cycle_time_s"] and summary["machine"] == row["machine"]
+    # operability measures travel into the table
+    assert {"operability.dose.throttle", "operability.reversals.brake"} <= set(df.columns)
     # the plant is built once per worker process and reused for every run there
     assert (df["plant_builds"] == 1).all()
     assert df["worker"].nunique() <= 2
@@ -214,24 +215,25 @@ def test_sweep_table_holds_every_run_with_hand_checked_kpis(tmp_path):
 
 
 def test_keep_timeseries_keeps_them(tmp_path):
-    sweep(tmp_path, '[grid]\n"param.throttle" = [1.0]\n', workers=1, keep_timeseries=True)
+    sweep(tmp_path, '[grid]\n"param.push" = [1.0]\n', workers=1, keep_timeseries=True)
     (run,) = (tmp_path / "out" / "runs").iterdir()
     ts = pd.read_parquet(run / "timeseries.parquet")
     assert len(ts) > 10 and "power" in ts
 
 
 def test_a_failing_run_records_its_error_and_the_sweep_goes_on(tmp_path):
-    body = '[grid]\n"param.crash" = [0, 1]\n"param.time_limit_s" = [0.5, 60.0]\n"set.site.goal_m" = [3.0]\n'
+    body = '[grid]\n"set.machine.raise_at_s" = [0.5, 100.0]\n"set.machine.fail_at_s" = [1.0, 100.0]\n'
     _, rep = sweep(tmp_path, body)
-    df = pd.read_parquet(tmp_path / "out" / "results.parquet").set_index(["param.crash", "param.time_limit_s"])
+    df = pd.read_parquet(tmp_path / "out" / "results.parquet")
+    df = df.set_index(["set.machine.raise_at_s", "set.machine.fail_at_s"])
     assert rep.ran == 4 and rep.failed == 3
-    assert df.loc[(0, 60.0), "status"] == "ok"
-    assert df.loc[(0, 0.5), "status"] == "failed"  # ran and failed: its summary says why
-    assert "did not reach the goal in 0.5 s" in df.loc[(0, 0.5), "error"]
-    for limit in (0.5, 60.0):  # raised: the exception is recorded, no KPIs
-        assert df.loc[(1, limit), "status"] == "failed"
-        assert "RuntimeError: the toy was asked to crash" in df.loc[(1, limit), "error"]
-        assert math.isnan(df.loc[(1, limit), "cycle_time_s"])
+    assert df.loc[(100.0, 100.0), "status"] == "ok"
+    assert df.loc[(100.0, 1.0), "status"] == "failed"  # ran and failed: the summary says why
+    assert "the toy was told to fail at 1.0 s" in df.loc[(100.0, 1.0), "error"]
+    for fail in (1.0, 100.0):  # the plant raised: recorded, the sweep went on
+        assert df.loc[(0.5, fail), "status"] == "failed"
+        assert "the toy was told to raise at 0.5 s" in df.loc[(0.5, fail), "error"]
+    assert df["wall_time_s"].notna().all() and df["worker"].notna().all()
 
 
 def test_a_bad_machine_is_a_failed_run_with_the_config_error(tmp_path):
@@ -245,7 +247,7 @@ def test_resume_skips_finished_runs_and_a_grown_plan_runs_only_new_points(tmp_pa
     sweep(tmp_path)
     _, again = sweep(tmp_path)
     assert (again.skipped, again.ran) == (8, 0)
-    grown = PLAN.replace('"param.throttle" = [0.5, 1.0]', '"param.throttle" = [0.5, 0.75, 1.0]')
+    grown = PLAN.replace('"param.push" = [0.5, 1.0]', '"param.push" = [0.5, 0.75, 1.0]')
     _, more = sweep(tmp_path, grown)
     assert (more.total, more.skipped, more.ran) == (12, 8, 4)
     df = pd.read_parquet(tmp_path / "out" / "results.parquet")
@@ -253,7 +255,7 @@ def test_resume_skips_finished_runs_and_a_grown_plan_runs_only_new_points(tmp_pa
 
 
 def test_failed_runs_are_kept_unless_retried(tmp_path):
-    body = '[grid]\n"param.time_limit_s" = [0.5, 60.0]\n"set.site.goal_m" = [3.0]\n'
+    body = '[grid]\n"set.machine.fail_at_s" = [0.5, 100.0]\n'
     sweep(tmp_path, body)
     _, rep = sweep(tmp_path, body)
     assert rep.ran == 0
@@ -261,10 +263,15 @@ def test_failed_runs_are_kept_unless_retried(tmp_path):
     assert (rep.ran, rep.failed) == (1, 1)
 
 
-def test_changed_fixed_settings_refuse_to_mix_results(tmp_path):
+def test_changed_settings_or_rules_refuse_to_mix_results(tmp_path):
     sweep(tmp_path, PLAN)
     with pytest.raises(ConfigError, match=r"other fixed settings \(cycles differ\)"):
         sweep(tmp_path, "cycles = 2\n" + PLAN)
+    rules = tmp_path / "toy.rules"
+    plan = parse_plan(plan_text(PLAN))
+    rules.write_text(rules.read_text().replace("param push = 1.0", "param push = 0.9"))
+    with pytest.raises(ConfigError, match=r"ruleset_sha256 differ"), local_pool(1) as handle:
+        run_sweep(plan, str(rules), tmp_path / "out", handle)
 
 
 def test_a_journal_cut_short_by_a_kill_is_read_up_to_the_cut(tmp_path):
@@ -276,6 +283,15 @@ def test_a_journal_cut_short_by_a_kill_is_read_up_to_the_cut(tmp_path):
     assert len(store.finished()) == 5
 
 
+def test_progress_line_counts_runs_and_estimates_the_time_left():
+    from ruledsl.cli_study import Progress
+
+    p = Progress(enabled=False, width=10)
+    assert p.line(2, 0, 10, now=100.0) == "sweep [##--------] 2/10 done, 0 failed, -- left"
+    # 3 runs in 30 s since the start: 5 left take 50 s
+    assert p.line(5, 1, 10, now=130.0) == "sweep [#####-----] 5/10 done, 1 failed, 0m50s left"
+
+
 DRIVER = """
 import sys
 from ruledsl.executors import local_pool
@@ -283,33 +299,54 @@ from ruledsl.sweep import load_plan, run_sweep
 if __name__ == "__main__":
     plan = load_plan(sys.argv[1])
     with local_pool(2) as h:
-        run_sweep(plan, "toy.rules", sys.argv[2], h, runner="tests.studies_toy:toy_run", parquet_every_s=0)
+        run_sweep(plan, sys.argv[3], sys.argv[2], h, parquet_every_s=0)
 """
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL])
 def test_an_interrupted_sweep_keeps_what_finished_and_resumes(tmp_path, sig):
     (tmp_path / "driver.py").write_text(DRIVER)
+    rules = write_rules(tmp_path)
     plan_file = tmp_path / "plan.toml"
-    plan_file.write_text(plan_text('[params]\nsleep_s = 0.25\n[grid]\n"param.throttle" = [0.2, 0.3, 0.4, 0.5, '
-                                   '0.6, 0.7, 0.8, 0.9, 1.0]\n"set.site.goal_m" = [1.0, 2.0]\n'))
+    plan_file.write_text(plan_text('[set]\n"machine.slow_reset_s" = 0.2\n[grid]\n'
+                                   '"param.push" = [0.5, 0.6, 0.7, 0.8, 0.9, 1.0]\n"set.site.goal_m" = [1.0, 2.0]\n'))
     out = tmp_path / "out"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    proc = subprocess.Popen([sys.executable, str(tmp_path / "driver.py"), str(plan_file), str(out)],
+    proc = subprocess.Popen([sys.executable, str(tmp_path / "driver.py"), str(plan_file), str(out), str(rules)],
                             cwd=tmp_path, env=env, start_new_session=True)
     journal = out / "results.jsonl"
-    deadline = time.monotonic() + 30
+    deadline = time.monotonic() + 60
     while time.monotonic() < deadline and (not journal.exists() or len(journal.read_text().splitlines()) < 3):
         time.sleep(0.05)
-    os.killpg(proc.pid, sig)  # the whole group, as a terminal's Ctrl-C (or a kill of the job)
+    os.killpg(proc.pid, sig)  # the whole group, as a terminal's Ctrl-C (or a kill of the job) does
     proc.wait(20)
     done = len(journal.read_text().splitlines())
-    assert 3 <= done < 18
+    assert 3 <= done < 12
     if sig == signal.SIGINT:  # Ctrl-C writes the table before leaving
         assert len(pd.read_parquet(out / "results.parquet")) >= 3
     plan = parse_plan(plan_file.read_text())
     with local_pool(2) as handle:
-        rep = run_sweep(plan, "toy.rules", out, handle, runner=RUNNER)
-    assert rep.skipped >= done and rep.skipped + rep.ran == 18 and rep.failed == 0
+        rep = run_sweep(plan, str(rules), out, handle)
+    assert rep.skipped >= done and rep.skipped + rep.ran == 12 and rep.failed == 0
     df = pd.read_parquet(out / "results.parquet")
-    assert len(df) == 18 and (df["status"] == "ok").all()
+    assert len(df) == 12 and (df["status"] == "ok").all()
+
+
+def test_the_sweep_command_runs_resumes_and_reports_plan_errors(tmp_path, capsys):
+    from ruledsl.cli import main
+
+    rules = write_rules(tmp_path)
+    plan = tmp_path / "plan.toml"
+    plan.write_text(plan_text('[grid]\n"param.push" = [0.5, 1.0]\n"set.machine.fail_at_s" = [0.2, 100.0]\n'))
+    args = ["sweep", str(rules), "--plan", str(plan), "--out", str(tmp_path / "o"), "--workers", "1", "--quiet"]
+    assert main(args) == 0  # failed runs are results, not a failed sweep
+    out = capsys.readouterr().out
+    assert "4 runs: 0 already done, 4 run now (2 failed)" in out and "the toy was told to fail" in out
+    assert main([*args, "--retry-failed"]) == 0
+    assert "4 runs: 2 already done, 2 run now (2 failed)" in capsys.readouterr().out
+    assert main([*args, "--restart"]) == 0
+    assert "4 runs: 0 already done, 4 run now" in capsys.readouterr().out
+    plan.write_text(plan_text('[grid]\n"prm.push" = [0.5]\n'))
+    assert main(args) == 1
+    assert f"{plan}: error: field 'grid.prm.push': unknown axis" in capsys.readouterr().err
+    assert main([*args, "--workers", "0"]) == 2

@@ -17,17 +17,18 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from ruledsl.cli import main
 from ruledsl.errors import UsageError
 from ruledsl.executors import dask_executor, local_pool
 from ruledsl.sweep import parse_plan, run_sweep
+from tests.studies_toy import write_rules
 
 ROOT = Path(__file__).resolve().parents[2]
-RUNNER = "tests.studies_toy:toy_run"
 PLAN = """
 plant = "tests.studies_toy:ToyPlant"
 [grid]
 machine = ["toy", "toy-heavy"]
-"param.throttle" = [0.5, 1.0]
+"param.push" = [0.5, 1.0]
 "set.site.goal_m" = [2.0, 4.0]
 """
 
@@ -85,15 +86,15 @@ def test_a_sweep_runs_on_the_dask_workers_and_matches_the_local_pool(cluster, tm
     plan = parse_plan(PLAN)
     with dask_executor(address) as handle:
         assert handle.workers == 2
-        rep = run_sweep(plan, "toy.rules", tmp_path / "dask", handle, runner=RUNNER)
+        rep = run_sweep(plan, str(write_rules(tmp_path)), tmp_path / "dask", handle)
     assert (rep.total, rep.ran, rep.failed) == (8, 8, 0)
     with local_pool(2) as handle:
-        run_sweep(plan, "toy.rules", tmp_path / "local", handle, runner=RUNNER)
+        run_sweep(plan, str(write_rules(tmp_path)), tmp_path / "local", handle)
     d = pd.read_parquet(tmp_path / "dask" / "results.parquet")
     loc = pd.read_parquet(tmp_path / "local" / "results.parquet")
     assert set(d["worker"]) <= workers and len(set(d["worker"])) >= 1
     assert not set(loc["worker"]) & workers
-    for col in ("run_id", "machine", "cycle_time_s", "energy_kJ", "fuel_g", "final_speed_m_s"):
+    for col in ("run_id", "machine", "cycle_time_s", "energy_kJ", "fuel_g", "operability.dose.throttle"):
         assert d[col].tolist() == loc[col].tolist(), col  # bit for bit
     # each Dask worker process built its plant once
     assert (d["plant_builds"] == 1).all()
@@ -102,16 +103,30 @@ def test_a_sweep_runs_on_the_dask_workers_and_matches_the_local_pool(cluster, tm
 
 def test_a_dask_sweep_resumes_and_records_failures(cluster, tmp_path):
     address, _ = cluster
-    plan = parse_plan(PLAN + '"param.crash" = [0, 1]\n')
+    plan = parse_plan(PLAN + '"set.machine.raise_at_s" = [0.1, 100.0]\n')
     with dask_executor(address) as handle:
-        first = run_sweep(plan, "toy.rules", tmp_path / "out", handle, runner=RUNNER)
-        again = run_sweep(plan, "toy.rules", tmp_path / "out", handle, runner=RUNNER)
+        first = run_sweep(plan, str(write_rules(tmp_path)), tmp_path / "out", handle)
+        again = run_sweep(plan, str(write_rules(tmp_path)), tmp_path / "out", handle)
     assert (first.ran, first.failed) == (16, 8)
     assert (again.skipped, again.ran) == (16, 0)
     df = pd.read_parquet(tmp_path / "out" / "results.parquet")
-    crashed = df[df["param.crash"] == 1]
+    crashed = df[df["set.machine.raise_at_s"] == 0.1]
     assert (crashed["status"] == "failed").all()
-    assert crashed["error"].str.contains("the toy was asked to crash").all()
+    assert crashed["error"].str.contains("the toy was told to raise at 0.1 s").all()
+    assert (df[df["set.machine.raise_at_s"] == 100.0]["status"] == "ok").all()
+
+
+def test_the_sweep_command_takes_a_scheduler(cluster, tmp_path, capsys):
+    address, workers = cluster
+    (tmp_path / "plan.toml").write_text(PLAN)
+    args = ["sweep", str(write_rules(tmp_path)), "--plan", str(tmp_path / "plan.toml"),
+            "--out", str(tmp_path / "out"), "--scheduler", address, "--quiet"]
+    assert main(args) == 0
+    assert "8 runs: 0 already done, 8 run now (0 failed)" in capsys.readouterr().out
+    df = pd.read_parquet(tmp_path / "out" / "results.parquet")
+    assert set(df["worker"]) <= workers and (df["status"] == "ok").all()
+    assert main(args) == 0
+    assert "8 runs: 8 already done, 0 run now" in capsys.readouterr().out
 
 
 def test_an_unreachable_scheduler_is_a_usage_error():
