@@ -540,6 +540,10 @@ class _Builder:
             if kinds != ["expr", "keyword_arg"] or str(args[1].children[0]) != "until":
                 raise DslSyntaxError("latch takes a condition and a reset: latch(SET, until: RESET)", span)
             return ast.Latch(self.expr(args[0]), self.expr(args[1].children[-1]), span=span)
+        if ("point" in kinds or "keyword_arg" in kinds) and func in ast.CALLS:
+            bad = args[kinds.index("point")] if "point" in kinds else args[kinds.index("keyword_arg")]
+            what = "'x -> h' points" if "point" in kinds else "'name: value' arguments"
+            raise self.error(f"{what} may only appear as arguments of step, step5 or latch, not of {func}", bad)
         if "point" in kinds or "keyword_arg" in kinds:
             import difflib
 
