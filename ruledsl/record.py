@@ -37,11 +37,13 @@ class Recorder:
         self.cycle: list[int] = []
         self._num: list[list[float]] = []  # continuous inputs + signals, per row
         self._disc: list[list[str]] = []
-        self._lets: dict[str, list[float]] = {name: [] for name in lets}
+        self._let_names: list[str] = list(dict.fromkeys(lets))
+        self._let_set = set(self._let_names)
+        self._let_rows: list[list[float]] = []  # may be shorter than _let_names: padded with NaN
 
     @property
     def lets(self) -> list[str]:
-        return list(self._lets)
+        return list(self._let_names)
 
     def __len__(self) -> int:
         return len(self.t)
@@ -55,19 +57,25 @@ class Recorder:
         observation: Mapping[str, float],
         values: Mapping[str, Any] | None = None,
     ) -> None:
-        """Append one row; a missing signal or let becomes NaN."""
+        """Append one row; a missing signal or let becomes NaN.
+
+        Kept lean (it runs once per operator step): values are stored as given and converted to
+        float64 once, in :meth:`frame`.
+        """
         nan = math.nan
-        row = [float(inputs[n]) for n in self.continuous]
+        row = [inputs[n] for n in self.continuous]
         get = observation.get
-        row.extend([float(get(n, nan)) for n in self.signal_names])
-        lets = self._lets
-        n = len(self.t)
+        row.extend([get(n, nan) for n in self.signal_names])
         if values:
-            for name in values:
-                if name not in lets:
-                    lets[name] = [nan] * n
-        for name, col in lets.items():
-            col.append(_num(values.get(name, nan)) if values else nan)
+            if not values.keys() <= self._let_set:  # a let seen for the first time: a new column
+                for name in values:
+                    if name not in self._let_set:
+                        self._let_set.add(name)
+                        self._let_names.append(name)
+            vget = values.get
+            self._let_rows.append([vget(n, nan) for n in self._let_names])
+        else:
+            self._let_rows.append([])
         self.t.append(t)
         self.phase.append(phase)
         self.cycle.append(cycle)
@@ -80,10 +88,11 @@ class Recorder:
 
     def column(self, name: str) -> list[float]:
         """One continuous input, signal or let (``op.NAME``) as a list, without building a frame."""
-        if name.startswith("op.") and name[3:] in self._lets:
-            return list(self._lets[name[3:]])
+        if name.startswith("op.") and name[3:] in self._let_set:
+            j = self._let_names.index(name[3:])
+            return [_num(r[j]) if j < len(r) else math.nan for r in self._let_rows]
         j = [*self.continuous, *self.signal_names].index(name)
-        return [row[j] for row in self._num]
+        return [_num(row[j]) for row in self._num]
 
     def frame(self):
         """The rows as a pandas DataFrame in :meth:`columns` order."""
@@ -93,7 +102,7 @@ class Recorder:
         n_cont = len(self.continuous)
         n_sig = len(self.signal_names)
         width = n_cont + n_sig
-        num = np.array(self._num, dtype=float).reshape(len(self.t), width)
+        num = _floats(self._num).reshape(len(self.t), width)
         data: dict[str, Any] = {
             "t": np.array(self.t, dtype=float),
             "phase": pd.Series(self.phase, dtype=object),
@@ -109,9 +118,22 @@ class Recorder:
                 data[name] = pd.Series([r[j] for r in self._disc], dtype=object)
         for j, name in enumerate(self.signal_names):
             data[name] = num[:, n_cont + j]
-        for name, col in self._lets.items():
-            data[f"op.{name}"] = np.array(col, dtype=float)
+        n_lets = len(self._let_names)
+        padded = [r if len(r) == n_lets else r + [math.nan] * (n_lets - len(r)) for r in self._let_rows]
+        lets = _floats(padded).reshape(len(self.t), n_lets)
+        for j, name in enumerate(self._let_names):
+            data[f"op.{name}"] = lets[:, j]
         return pd.DataFrame(data, columns=self.columns())
+
+
+def _floats(rows: list[list[Any]]):
+    """Rows of numbers (floats, ints, bools) as a float64 array; anything else becomes NaN."""
+    import numpy as np
+
+    try:
+        return np.array(rows, dtype=float)
+    except (TypeError, ValueError):
+        return np.array([[_num(v) for v in r] for r in rows], dtype=float)
 
 
 def _num(v: Any) -> float:
