@@ -151,28 +151,24 @@ def derivatives(p: LumpedParams, x: list[float], u: tuple, want_aux: bool = Fals
     ex_rel = X + cpsi * efwd - p.toe_x
     depth = pile.depth_below(ex_rel, ey)
     w_bucket = (p.bucket_mass + m_load) * G
-    # first hydraulic pass: loads from gravity and the resistance at the machine's own speed
-    fx0 = pile.resistance(depth, beta, v, m_load)[0] if depth > 0.0 else 0.0
-    h0 = hyd_m.operate(we, lift, tilt, link.lift_torque(w_bucket, fx0, 0.0, tl, tt),
-                       link.tilt_torque(w_bucket, fx0, 0.0, tl, tt), tl, tt, link)
-    erx, ery = link.edge_rate(tl, tt, h0.lift_rate, h0.tilt_rate)
-    u_e = v + erx
+    # The pile resists the machine's own motion into it; the lift and tilt motions' share of the
+    # cutting is carried by the column term of the vertical force (see plants.components.pile), so the
+    # forces do not depend on the cylinder rates (no algebraic loop through the relief stall).
     if depth > 0.0:
-        f_x, dfx_du = pile.resistance(depth, beta, u_e, m_load)
-        f_y = pile.vertical_force(depth, beta, u_e, ery)
+        f_x, dfx_du = pile.resistance(depth, beta, v, m_load)
+        f_y = pile.vertical_force(depth, beta, v, lift)
         # The pile cannot hold the bucket down harder than the machine's weight can resist: at most
         # until the rear wheels unload (beyond that the bucket rides up in the pile instead).
         lx0 = link.load_centre(tl, tt)[0]
         rear0 = (p.mass_op * G * p.cg_x - m_load * G * lx0 + f_x * ey) / p.wheelbase
         f_y_max = rear0 * p.wheelbase / efwd if efwd > 0.1 and rear0 > 0.0 else 0.0
         f_y = min(f_y, f_y_max)
-        hs = hyd_m.operate(we, lift, tilt, link.lift_torque(w_bucket, f_x, f_y, tl, tt),
-                           link.tilt_torque(w_bucket, f_x, f_y, tl, tt), tl, tt, link)
-        erx, ery = link.edge_rate(tl, tt, hs.lift_rate, hs.tilt_rate)
-        u_e = v + erx
     else:
         f_x = dfx_du = f_y = 0.0
-        hs = h0
+    hs = hyd_m.operate(we, lift, tilt, link.lift_torque(w_bucket, f_x, f_y, tl, tt),
+                       link.tilt_torque(w_bucket, f_x, f_y, tl, tt), tl, tt, link)
+    erx, ery = link.edge_rate(tl, tt, hs.lift_rate, hs.tilt_rate)
+    u_e = v + erx
 
     # --- engine, converter, drive line
     w_turb = ratio * ww if ratio != 0.0 else wt
@@ -371,7 +367,7 @@ class LumpedPlant:
                     x = imex_step(p, x, u, hs)
             else:
                 x = self._radau(x, u, h)
-        except (ArithmeticError, ValueError) as exc:
+        except (ArithmeticError, ValueError, IndexError) as exc:
             return self._fail(f"numerical failure: {exc}", h)
         if ratio != 0.0:
             x[4] = ratio * x[2]

@@ -10,7 +10,7 @@ import math
 
 __all__ = ["brake_torque", "brake_torque_slope"]
 
-W_EPS = 0.05  # rad/s
+W_EPS = 0.02  # rad/s
 
 
 def brake_torque(max_torque: float, pedal: float, wheel_w: float, w_eps: float = W_EPS) -> float:

@@ -18,8 +18,9 @@ least passive resistance).  The minimised factors are tabulated over rho once pe
 resistance acts on the cutting edge only while the edge moves into the pile (a passive reaction,
 regularised through standstill, never a push): F_x = F sin(rho+delta) backwards plus the wall
 friction of the bucket's load, tan(delta) m_load g; F_y = F cos(rho+delta) downwards, plus, while
-the bucket is lifted inside the pile, the column of material over the bucket floor
-(w d depth gamma g).  Gravity's direction relative to the face is ignored (a flat-ground formula on
+the lift lever raises the bucket inside the pile, the column of material over the bucket floor
+(w d depth gamma g).  The horizontal force follows the machine's own speed into the pile: the share
+of the cutting done by lifting and tilting is carried by the column term.  Gravity's direction relative to the face is ignored (a flat-ground formula on
 a slope) and so is the pile's depletion: documented simplifications.
 
 Filling (reference sheet 3.3): dV/dt = w kappa(beta) min(d, h_lip) max(u_edge, 0), up to 1.1 x
@@ -148,17 +149,22 @@ class PileModel:
         t = math.tanh(u_edge / V_EPS)
         return f * t, f * (1.0 - t * t) / V_EPS
 
-    def vertical_force(self, d: float, beta: float, u_edge: float, v_edge_up: float) -> float:
-        """Downward force [N] of the pile on the bucket: the FEE's vertical part and the lifted column."""
+    def vertical_force(self, d: float, beta: float, u_machine: float, lift_lever: float) -> float:
+        """Downward force [N] of the pile on the bucket: the FEE's vertical part and the lifted column.
+
+        The column of material over the bucket floor (w d depth gamma g) presses down while the lift
+        lever raises the bucket inside the pile; it depends on the lever, not on the arm's rate, so a
+        lift that stalls against it still feels it.
+        """
         if d <= 0.0:
             return 0.0
         f = 0.0
-        if u_edge > 0.0:
+        if u_machine > 0.0:
             rho = self.rake(beta)
-            f = self.cutting_force(d, beta) * math.cos(rho + self.delta) * math.tanh(u_edge / V_EPS)
-        if v_edge_up > 0.0:
+            f = self.cutting_force(d, beta) * math.cos(rho + self.delta) * math.tanh(u_machine / V_EPS)
+        if lift_lever > 0.0:
             dd = min(self.lip, d)
-            f += self.width * dd * self.depth * self.density * G * math.tanh(v_edge_up / V_EPS)
+            f += self.width * dd * self.depth * self.density * G * smoothstep(lift_lever, 0.0, 0.2)
         return f
 
     def fill_rate(self, d: float, beta: float, u_edge: float, volume: float) -> float:

@@ -6,6 +6,7 @@ nanoseconds, which matters at thousands of calls per simulated second.
 
 from __future__ import annotations
 
+import math
 from bisect import bisect_right
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -43,6 +44,8 @@ class Table:
 
     def __call__(self, x: float) -> float:
         xs = self.xs
+        if math.isnan(x):  # NaN propagates (the plant reports it as a failure)
+            return x
         if x <= xs[0]:
             return self.ys[0]
         if x >= xs[-1]:

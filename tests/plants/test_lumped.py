@@ -1,0 +1,217 @@
+"""The lumped plant: interface conformance, energy balance, hydraulic cycle time, converter variants.
+
+Reference values come from the sheet (shared/reference/wheel-loader.md) and hand calculations, never
+from the program's own output.  The whole V-cycle is driven by the scripted operator of
+``tests/plants/scripted.py`` (the rule-based operator has its own tests).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import pytest
+
+from plants.components.converter import ConverterModel, stall_point
+from plants.components.engine import RPM, EngineModel
+from plants.lumped import LumpedPlant
+from plants.machine import Machine, Site
+from ruledsl.errors import PlantError
+from ruledsl.plant import check_plant
+
+from .scripted import run_cycle
+
+DEG = math.pi / 180
+H = 0.02
+
+
+def _u(**kw):
+    u = {"throttle": 0.0, "brake": 0.0, "steer": 0.0, "lift": 0.0, "tilt": 0.0, "gear": "N"}
+    u.update(kw)
+    return u
+
+
+def test_check_plant_passes_idle_and_working():
+    check_plant(LumpedPlant, steps=60, h=H)
+
+    def script(k, spec):
+        return _u(throttle=1.0, gear="F1", lift=0.5 if k > 20 else 0.0, tilt=-0.3, steer=0.4)
+
+    check_plant(LumpedPlant, steps=120, h=H, input_script=script)
+    check_plant(LumpedPlant, steps=20, h=LumpedPlant.spec.max_step)
+
+
+def test_registered_under_the_entry_point_and_bad_integrator():
+    from ruledsl.plant import load_plant
+
+    assert load_plant("lumped") is LumpedPlant
+    with pytest.raises(PlantError):
+        LumpedPlant(integrator="euler")
+
+
+def test_idle_machine_stands_still_at_low_idle():
+    p = LumpedPlant()
+    p.reset(Machine(), Site())
+    for _ in range(100):
+        r = p.step(_u(), H)
+    assert r.signals["speed"] == pytest.approx(0.0, abs=1e-9)
+    assert r.signals["engine_speed"] / RPM == pytest.approx(750, rel=0.01)
+    # idle fuel: Willans P0 at 750 rpm = 0.12 * 175 kW * (750/1800)^2 / (0.45 * 42.8 MJ/kg), plus pump drag
+    p0 = 0.12 * 175e3 * (750 / 1800) ** 2 / (0.45 * 42.8e6)
+    assert p0 <= r.telemetry["fuel_rate"] <= 1.2 * p0
+
+
+@pytest.fixture(scope="module")
+def cycle():
+    res, op, _ins = run_cycle(LumpedPlant(), Machine(), Site())
+    assert res[-1].status == "ok", res[-1].reason
+    assert op.phase == "done", op.marks
+    return res, op
+
+
+def test_energy_balance_of_a_whole_cycle(cycle):
+    """Engine work = drive train + hydraulics + the engine's kinetic energy change, within 1 %.
+
+    Integrated from the sampled telemetry (trapezoid at the 50 Hz operator rate), the way a report
+    would, and independently from the plant's own integrals.
+    """
+    res, _ = cycle
+    j = Machine().engine.inertia_kgm2
+
+    def integral(name):
+        return sum(0.5 * (a.telemetry[name] + b.telemetry[name]) * (b.t - a.t) for a, b in itertools.pairwise(res))
+
+    e_eng, e_drive, e_hyd = integral("power_engine"), integral("power_drivetrain"), integral("power_hydraulics")
+    w0, w1 = res[0].signals["engine_speed"], res[-1].signals["engine_speed"]
+    d_kin = 0.5 * j * (w1 * w1 - w0 * w0)
+    assert e_eng > 1e5
+    assert e_drive + e_hyd + d_kin == pytest.approx(e_eng, rel=0.01)
+    info = res[-1].info
+    assert info["energy_drivetrain_J"] + info["energy_hydraulics_J"] + d_kin == pytest.approx(
+        info["energy_engine_J"], rel=0.01)
+
+
+def test_scripted_cycle_lands_in_the_sheet_bands(cycle):
+    """Section 8 bands for the physics under a reasonable (scripted) operator."""
+    res, op = cycle
+    m = Machine()
+    t_fill = op.marks["retract"] - op.marks["fill"]
+    assert 3.0 <= t_fill <= 8.0
+    delivered = res[-1].telemetry["delivered_mass"]
+    assert 4500 <= delivered <= 6500
+    peak = max(r.telemetry["payload_mass"] for r in res)
+    fill_factor = peak / (m.bucket.heaped_volume_m3 * Site().pile.bulk_density_kg_m3)
+    assert 0.85 <= fill_factor <= 1.1  # in the pile the bucket may hold up to 1.1 heaped before spilling
+    in_fill = [r for r in res if op.marks["fill"] <= r.t <= op.marks["retract"]]
+    assert max(r.telemetry["power_engine"] for r in in_fill) >= 0.9 * m.engine.rated_power_W
+    stall_rpm = [r.signals["engine_speed"] / RPM for r in in_fill if r.telemetry["power_engine"] > 150e3]
+    assert stall_rpm and 1600 <= min(stall_rpm) and max(stall_rpm) <= 1950
+    fuel_g = res[-1].info["fuel_kg"] * 1e3
+    assert 70 <= fuel_g <= 130
+    share = res[-1].info["energy_hydraulics_J"] / res[-1].info["energy_engine_J"]
+    assert 0.25 <= share <= 0.45
+    assert 20.0 <= res[-1].t <= 45.0  # the scripted cycle (not the operator model's) within the hard band
+    assert max(abs(r.signals["wheel_slip"]) for r in in_fill) > 0.05  # slip is reachable in the pile
+
+
+def test_empty_hydraulic_cycle_time_in_band():
+    m = Machine()
+    p = LumpedPlant()
+    r = p.reset(m, Site())
+    # first roll the bucket back fully (the SAE dump time starts from full roll-back) and spin up
+    for _ in range(200):
+        r = p.step(_u(throttle=1.0, tilt=1.0), H)
+    assert r.signals["bucket_tilted_back"]
+    start = r.t
+    seq = ((_u(throttle=1.0, lift=1.0), "lift_at_top"), (_u(throttle=1.0, tilt=-1.0), "bucket_dumped"),
+           (_u(throttle=1.0, lift=-1.0), "lift_at_bottom"))
+    parts = []
+    for u, done in seq:
+        t0 = r.t
+        for _ in range(2000):
+            r = p.step(u, H)
+            if r.signals[done]:
+                break
+        parts.append(r.t - t0)
+    total = r.t - start
+    # 10.5 s on the LiuGong 856III sheet; band 9.5-12 s; raise ~6.5 s by hand (27.6 l at 255 l/min)
+    assert 9.5 <= total <= 12.0, parts
+    assert 5.5 <= parts[0] <= 7.5 and 1.0 <= parts[1] <= 2.0 and 2.5 <= parts[2] <= 4.0
+
+
+def test_weak_converter_stalls_higher_with_lower_rimpull_in_the_plant():
+    """Full throttle in F1 against the brakes: the engine settles at the converter's stall point."""
+    def stall(machine):
+        p = LumpedPlant()
+        p.reset(machine, Site())
+        for _ in range(200):  # 4 s: engaged after 0.6 s, then the engine settles
+            r = p.step(_u(throttle=1.0, brake=1.0, gear="F1"), H)
+        return r
+
+    m = Machine()
+    weak = Machine()
+    weak.converter.K_scale = 1.16
+    r0, r1 = stall(m), stall(weak)
+    # the brakes hold, barely: 120 kN m at full pedal against 2.6 * 624 * 86 * 0.85 = 119 kN m of stall
+    # torque at the wheels, so the regularised friction lets the machine creep a few cm/s
+    assert abs(r0.signals["speed"]) < 0.05
+    w_hand, _ = stall_point(EngineModel.from_model(m.engine), ConverterModel.from_model(m.converter))
+    # the LS pump's standby torque makes the plant settle a little below the pure converter stall speed
+    assert r0.signals["engine_speed"] == pytest.approx(w_hand, rel=0.02)
+    assert r1.signals["engine_speed"] > r0.signals["engine_speed"]
+    # rimpull the tyres would get: turbine torque at stall = pump power / speed * TR(0)
+    rim0 = r0.telemetry["power_drivetrain"] / r0.signals["engine_speed"]
+    rim1 = r1.telemetry["power_drivetrain"] / r1.signals["engine_speed"]
+    assert rim1 < 0.85 * rim0
+
+
+def test_weak_converter_runs_the_same_script_with_higher_engine_speed_and_more_fuel():
+    m0, m1 = Machine(), Machine()
+    m1.converter.K_scale = 1.16
+    out = []
+    for m in (m0, m1):
+        res, op, _ = run_cycle(LumpedPlant(), m, Site())
+        assert op.phase == "done"
+        mean_w = sum(r.signals["engine_speed"] for r in res) / len(res)
+        out.append((mean_w, res[-1].info["fuel_kg"], res[-1].t))
+    assert out[1][0] > out[0][0]
+    assert out[1][1] > out[0][1]
+
+
+def test_signals_geometry_at_start():
+    p = LumpedPlant()
+    r = p.reset(Machine(), Site())
+    s = r.signals
+    # edge 1.1 + 3 cos(-36 deg) + 1.2 ahead of the machine at x = 0, toe at 12 m
+    ahead = 1.1 + 3.0 * math.cos(-36 * DEG) + 1.2
+    assert s["edge_x"] == pytest.approx(ahead - 12.0, abs=0.02)
+    assert s["distance_to_pile"] == pytest.approx(12.0 - ahead, abs=0.02)
+    assert s["edge_in_pile"] == 0.0 and s["edge_depth"] == 0.0
+    assert s["pile_slope"] == pytest.approx(36 * DEG)
+    assert s["bucket_angle"] == pytest.approx(0.0, abs=1e-12)
+    assert s["clearance_angle"] == pytest.approx(36 * DEG) and s["bucket_to_slope"] == pytest.approx(-36 * DEG)
+    assert s["pile_bearing"] == pytest.approx(0.0, abs=1e-12)
+    assert 0 < s["truck_bearing"] < math.pi / 2  # the truck is ahead-left, at 45 deg in the V
+    assert s["gear_engaged"] == 1.0 and s["lift_at_bottom"] == 0.0
+
+
+def test_failures_are_reported_not_raised():
+    p = LumpedPlant()
+    p.reset(Machine(), Site())
+    p._x[0] = math.nan  # a corrupted state must come back as a failure with a reason
+    r = p.step(_u(), H)
+    assert r.status == "failed" and "finite" in r.reason
+    with pytest.raises(PlantError):
+        p.step(_u(), H)
+    p.reset(Machine(), Site())
+    assert p.step(_u(), H).status == "ok"
+
+
+def test_tipping_with_an_overload_out_of_the_pile():
+    p = LumpedPlant()
+    p.reset(Machine(), Site())
+    # fill the bucket far beyond the tipping load (20 m3 of gravel) at the top
+    p._x[7] = 20.0 / 1.6 * 1.6
+    p._x[5] = 0.0
+    r = p.step(_u(), H)
+    assert r.status == "failed" and "tipped" in r.reason
