@@ -173,6 +173,8 @@ def result_table(summary: dict) -> str:
         lines.append(f"figures failed: {summary['figure_error']}")
     if summary.get("kpi_error"):
         lines.append(f"KPIs failed: {summary['kpi_error']}")
+    if summary.get("artifact_error"):
+        lines.append(f"plant artifacts failed: {summary['artifact_error']}")
     return "\n".join(lines)
 
 
