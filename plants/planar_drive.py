@@ -1,33 +1,25 @@
-"""Power train and hydraulics of the planar plant, in plain floats (called every physics sub-step).
+"""Power train and hydraulics of the planar plant, built from the shared ``plants.components``.
 
-Engine (full-load curve, idle governor, torque lag, Willans fuel line), torque converter (the
-machine's SR/TR/K tables), powershift transmission (ratios, shift time, efficiency) and a shared
-load-sensing pump (flow proportional to engine speed, split between lift and tilt when the levers
-ask for more than it gives; force capped by relief pressure times piston area).  The multibody side
-(wheels, arm, bucket) lives in :mod:`plants.planar_machine`; this module only turns speeds into
-torques and flows, so it is the seam where the shared ``plants.components`` can be swapped in.
+The same engine (governor, torque lag, Willans fuel line), torque converter, powershift
+transmission and load-sensing pump as the lumped plant; only the mechanics differ: here the wheel
+speed and the actuator loads come from the pymunk bodies.  Called every physics sub-step with plain
+floats.  The pump flow is shared between lift and tilt (``HydraulicsModel.operate``), and the
+actuator force cap is relief pressure times piston area times the linkage's lever.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from bisect import bisect_right
 from dataclasses import dataclass
 
-__all__ = ["DriveOut", "Powertrain", "interp"]
+from .components.converter import ConverterModel
+from .components.engine import EngineModel
+from .components.hydraulics import HydraulicsModel
+from .components.linkage import LinkageModel
+from .components.transmission import Shifter, TransmissionModel
 
-RPM = 2 * math.pi / 60
-
-
-def interp(x: float, xs: list[float], ys: list[float]) -> float:
-    """Piecewise-linear table lookup, clamped at both ends."""
-    if x <= xs[0]:
-        return ys[0]
-    if x >= xs[-1]:
-        return ys[-1]
-    i = bisect_right(xs, x) - 1
-    f = (x - xs[i]) / (xs[i + 1] - xs[i])
-    return ys[i] + f * (ys[i + 1] - ys[i])
+__all__ = ["DriveOut", "Powertrain"]
 
 
 @dataclass
@@ -35,156 +27,99 @@ class DriveOut:
     """What the power train gives the multibody step."""
 
     wheel_torque: float  # total over all wheels, + drives forward
-    lift_rate: float  # commanded lift-arm angular rate, rad/s (+ raises)
-    tilt_rate: float  # commanded bucket angular rate, rad/s (+ rolls back)
-    lift_torque_cap: float  # N m at the arm pivot (relief pressure x area x lever arm)
+    lift_rate: float  # commanded lift-angle rate, rad/s (+ raises)
+    tilt_rate: float  # commanded tilt-angle rate, rad/s (+ rolls back)
+    lift_torque_cap: float  # N m about the arm pivot: relief pressure x area x lever
     tilt_torque_cap: float
 
 
 class Powertrain:
-    """Engine, converter, transmission and pump state; advanced with :meth:`advance`."""
+    """Engine speed, torque lag, shifter and fuel; advanced with :meth:`advance`."""
 
-    def __init__(self, machine):
+    def __init__(self, machine, lift_min: float):
         m = machine
         self.m = m
-        e = m.engine
-        self.rpm_curve = [float(v) for v in e.full_load_rpm]
-        self.nm_curve = [float(v) for v in e.full_load_Nm]
-        c = m.converter
-        self.sr = [float(v) for v in c.speed_ratio]
-        self.tr = [float(v) for v in c.torque_ratio]
-        self.kk = [float(v) * float(c.K_scale) for v in c.capacity_K]
-        h = m.hydraulics
-        lk = m.linkage
-        self.lift_area = h.lift.count * math.pi * h.lift.bore_m**2 / 4
-        self.tilt_area = h.tilt.count * math.pi * h.tilt.bore_m**2 / 4
-        lift_range = math.radians(lk.lift_angle_max_deg - lk.lift_angle_min_deg)
-        tilt_range = math.radians(lk.bucket_angle_max_deg - lk.bucket_angle_min_deg)
-        # lever arm of each cylinder about its pivot: stroke over swept angle (a linear linkage)
-        self.lift_arm = h.lift.stroke_m / lift_range
-        self.tilt_arm = h.tilt.stroke_m / tilt_range
+        self.engine = EngineModel.from_model(m.engine)
+        self.conv = ConverterModel.from_model(m.converter)
+        self.trans = TransmissionModel.from_model(m.transmission)
+        self.hyd = HydraulicsModel.from_model(m.hydraulics, self.engine.w_high_idle)
+        link = LinkageModel.from_model(m.linkage, m.bucket, m.hydraulics)
+        # the planar arm's lower stop is the physical one (see planar_machine)
+        self.linkage = dataclasses.replace(link, lift_min=max(link.lift_min, lift_min))
         self.reset()
 
     def reset(self) -> None:
-        self.w_e = float(self.m.engine.low_idle_rpm) * RPM
-        self.t_e = 0.0  # delivered engine torque (lagged)
-        self.gear = "N"
-        self.shift_left = 0.0
+        self.w_e = self.engine.w_low_idle
+        self.t_lag = 0.0
+        self.shifter = Shifter(self.trans.shift_time)
         self.fuel = 0.0
-        # last-step outputs for telemetry
+        self.t_brake = 0.0
         self.t_pump = 0.0
-        self.t_turb = 0.0
         self.sr_now = 0.0
-        self.p_pump = float(self.m.hydraulics.standby_pressure_Pa)
+        self.p_pump = self.hyd.p_standby
         self.q_pump = 0.0
+        self.disp = 0.0
         self.p_hyd = 0.0
         self.p_lift = 0.0
         self.p_tilt = 0.0
         self.fuel_rate = 0.0
 
-    # ----------------------------------------------------------------- gearbox
-    def ratio(self) -> float:
-        """Signed overall ratio of the engaged gear (0 in neutral or during a shift)."""
-        g = self.gear
-        if self.shift_left > 0 or g == "N":
-            return 0.0
-        tr = self.m.transmission
-        if g[0] == "F":
-            return float(tr.forward_ratios[int(g[1]) - 1])
-        return -float(tr.reverse_ratios[int(g[1]) - 1])
-
-    def select(self, gear: str) -> None:
-        if gear != self.gear:
-            self.gear = gear
-            self.shift_left = float(self.m.transmission.shift_time_s) if gear != "N" else 0.0
+    @property
+    def gear(self) -> str:
+        return self.shifter.target
 
     @property
     def engaged(self) -> bool:
-        return self.gear != "N" and self.shift_left <= 0
+        return self.shifter.in_gear
 
-    # ----------------------------------------------------------------- one sub-step
-    def converter(self, w_turbine: float) -> tuple[float, float]:
-        """Pump and turbine torque for the current engine speed and a turbine speed."""
-        w_e = max(self.w_e, 1.0)
-        sr = w_turbine / w_e
-        n = w_e / RPM
-        if sr < 0.95:
-            s = max(sr, 0.0)
-            tp = (n / interp(s, self.sr, self.kk)) ** 2
-            tt = tp * interp(s, self.sr, self.tr)
-        else:  # coupling range: torque falls through zero at SR 1 (engine braking above)
-            tp = (n / self.kk[-1]) ** 2 * (1.0 - sr) / 0.05
-            tt = tp
-        self.sr_now = sr
-        return tp, tt
+    def ratio(self) -> float:
+        """Signed overall ratio of the engaged gear (0 in neutral or during a shift)."""
+        return self.trans.ratio(self.shifter.engaged)
+
+    def select(self, gear: str) -> None:
+        self.shifter.select(gear)
 
     def advance(self, dt: float, throttle: float, lift: float, tilt: float, w_wheel: float,
-                lift_torque: float, tilt_torque: float, lift_w: float, tilt_w: float) -> DriveOut:
+                lift_torque: float, tilt_torque: float, lift_angle: float, tilt_angle: float) -> DriveOut:
         """Advance the engine by ``dt`` and return the torques and rates for the next sub-step.
 
-        ``w_wheel`` is the wheel speed (rad/s, + forward); ``lift_torque``/``tilt_torque`` the
-        actuator torques of the last sub-step (from the joint impulses), ``lift_w``/``tilt_w`` the
-        actuators' angular rates, used for the hydraulic pressures and power.
+        ``w_wheel``: wheel speed relative to the chassis (rad/s, + forward); ``lift_torque`` and
+        ``tilt_torque``: what the actuators gave in the last sub-step (joint impulses over dt), the
+        load they hold; ``lift_angle``/``tilt_angle``: for the end-of-stroke cushions.
         """
-        m = self.m
-        e = m.engine
-        if self.shift_left > 0:
-            self.shift_left = max(0.0, self.shift_left - dt)
-        n = self.w_e / RPM
-        t_max = interp(n, self.rpm_curve, self.nm_curve)
-        # idle governor: fuel up to full torque over the 60 rpm below low idle
-        gov = min(1.0, max(0.0, (e.low_idle_rpm + 20.0 - n) / 60.0))
-        t_cmd = max(throttle, gov) * t_max
-        tau = max(float(e.torque_time_constant_s), dt)
-        self.t_e += (t_cmd - self.t_e) * min(1.0, dt / tau)
-        friction = float(e.friction_Nm) * (n / float(e.rated_speed_rpm))
-        # drive train
+        eng = self.engine
+        self.shifter.advance(dt)
+        w = self.w_e
+        demand = eng.demand(throttle, w)
+        lag = max(eng.lag, dt)
+        self.t_lag += (demand - self.t_lag) * min(1.0, dt / lag)
+        t_brake = eng.brake_torque(self.t_lag, w)
         ratio = self.ratio()
         if ratio != 0.0:
             w_t = w_wheel * ratio
-            tp, tt = self.converter(w_t)
-            eta = float(m.transmission.efficiency)
-            t_wheel = tt * ratio * (eta if tt * ratio * w_wheel >= 0 else 1.0 / eta)
+            tp, tt = self.conv.torques(w, w_t)
+            self.sr_now = w_t / w if w > 1e-9 else 0.0
+            t_wheel = self.trans.wheel_torque(tt, ratio)
         else:
-            tp, tt = self.converter(self.w_e)  # turbine spins free with the pump: no torque
-            tp = tt = 0.0
-            t_wheel = 0.0
-        self.t_pump, self.t_turb = tp, tt
-        # hydraulics: pump flow shared between lift and tilt
-        h = m.hydraulics
-        q_max = h.displacement_m3 * self.w_e / (2 * math.pi) * h.volumetric_efficiency
-        v_lift_full = q_max / self.lift_area  # cylinder speed with the whole flow
-        v_tilt_full = q_max / self.tilt_area
-        q_lift = max(lift, 0.0) * q_max  # lowering floats: no pump flow
-        q_tilt = abs(tilt) * q_max
-        share = min(1.0, q_max / (q_lift + q_tilt)) if q_lift + q_tilt > 0 else 1.0
-        if lift >= 0:
-            lift_rate = lift * share * v_lift_full / self.lift_arm
-        else:
-            lift_rate = lift * h.lower_speed_factor * v_lift_full / self.lift_arm
-        tilt_rate = tilt * share * v_tilt_full / self.tilt_arm
-        p_lift = abs(lift_torque) / (self.lift_arm * self.lift_area)
-        p_tilt = abs(tilt_torque) / (self.tilt_arm * self.tilt_area)
-        p_relief = float(h.max_pressure_Pa)
-        self.p_lift = min(p_lift, p_relief)
-        self.p_tilt = min(p_tilt, p_relief)
-        active = []
-        if lift > 0.01:
-            active.append(self.p_lift)
-        if abs(tilt) > 0.01:
-            active.append(self.p_tilt)
-        q_used = (q_lift + q_tilt) * share
-        self.p_pump = min(p_relief, (max(active) if active else 0.0) + float(h.standby_pressure_Pa))
-        self.q_pump = q_used
-        self.p_hyd = self.p_pump * q_used / float(h.mechanical_efficiency)
-        t_hyd = self.p_hyd / max(self.w_e, 1.0)
-        # engine speed
-        j = float(e.inertia_kgm2)
-        self.w_e += dt * (self.t_e - friction - tp - t_hyd) / j
-        self.w_e = max(self.w_e, 0.0)
-        p_e = max(self.t_e, 0.0) * self.w_e
-        p0 = e.p0_fraction * e.rated_power_W * (n / e.rated_speed_rpm) ** 2
-        self.fuel_rate = (p_e + p0) / (e.eta_indicated * e.lhv_J_per_kg) if self.w_e > 1.0 else 0.0
+            tp, t_wheel = 0.0, 0.0  # clutches open: the turbine spins free with the pump
+            self.sr_now = 1.0
+        hs = self.hyd.operate(w, lift, tilt, lift_torque, tilt_torque, lift_angle, tilt_angle, self.linkage)
+        j = eng.inertia
+        self.w_e = max(w + dt * (t_brake - tp - hs.torque) / j, 0.0)
+        self.t_brake, self.t_pump = t_brake, tp
+        self.p_pump, self.q_pump, self.disp = hs.pressure, hs.flow, hs.displacement
+        self.p_lift, self.p_tilt = hs.lift_pressure, hs.tilt_pressure
+        self.p_hyd = hs.torque * w
+        self.fuel_rate = eng.fuel_rate(t_brake, w)
         self.fuel += self.fuel_rate * dt
-        return DriveOut(t_wheel, lift_rate, tilt_rate,
-                        p_relief * self.lift_area * self.lift_arm, p_relief * self.tilt_area * self.tilt_arm)
+        lk = self.linkage
+        p = self.hyd.p_max
+        return DriveOut(t_wheel, hs.lift_rate, hs.tilt_rate, p * self.hyd.a_lift * lk.lift_lever,
+                        p * self.hyd.a_tilt * lk.tilt_lever)
+
+    def converter_slip(self) -> float:
+        return 1.0 - self.sr_now
+
+    @staticmethod
+    def rpm(w: float) -> float:
+        return w * 30.0 / math.pi

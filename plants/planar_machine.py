@@ -42,14 +42,16 @@ class BucketGeometry:
     lip: tuple[float, float]
 
     @classmethod
-    def of(cls, bucket) -> BucketGeometry:
+    def of(cls, bucket, hinge_drop: float) -> BucketGeometry:
+        """The profile for a bucket whose hinge is ``hinge_drop`` above the bottom (as in the shared
+        linkage model): the bottom runs ``depth_m`` forward from below the hinge to the edge, and
+        the back wall is as high as the rated heaped area per metre of width needs."""
         depth = float(bucket.depth_m)
-        # struck cross-section area should be the rated (heaped) volume per width less the heap
         area = float(bucket.heaped_volume_m3) / float(bucket.width_m)
-        wall = max(0.6, 1.25 * area / depth)  # back-wall height giving that area with the heap
-        back = -0.25
-        return cls(pin_height=0.45, back_x=back, edge_x=back + depth, wall_top=(back - 0.12, wall - 0.45),
-                   lip=(back + 0.25, wall - 0.40))
+        wall = max(0.6, 1.1 * area / depth)
+        drop = hinge_drop - 0.035  # the plate's surface (radius 0.03) meets the ground, not its centre
+        return cls(pin_height=drop, back_x=0.0, edge_x=depth, wall_top=(-0.15, wall - drop),
+                   lip=(0.15, wall - drop + 0.08))
 
     def outline(self) -> list[tuple[float, float]]:
         """Edge, bottom back corner, back-wall top, lip: the plate chain in the bucket frame."""
@@ -94,17 +96,22 @@ class Loader:
         R = float(m.tyres.rolling_radius_m)
         self.R = R
         wb = float(m.chassis.wheelbase_m)
-        self.bg = BucketGeometry.of(m.bucket)
-        self.poly = self.bg.content_polygon()
         xf = float(front_axle_x)
         self.pivot_local = (float(lk.arm_pivot_x_m), float(lk.arm_pivot_y_m) - R)  # from the front axle
         self.arm_len = float(lk.arm_length_m)
-        # the lower stop: the cutting edge just clears the ground with the bottom level
-        lo = math.asin(max(-1.0, min(1.0, (self.bg.pin_height + 0.03 - lk.arm_pivot_y_m) / self.arm_len)))
-        self.lift_min = max(math.radians(lk.lift_angle_min_deg), lo)
+        self.lift_min = math.radians(lk.lift_angle_min_deg)
         self.lift_max = math.radians(lk.lift_angle_max_deg)
         self.tilt_min = math.radians(lk.bucket_angle_min_deg)
         self.tilt_max = math.radians(lk.bucket_angle_max_deg)
+        self.coupling = float(lk.bucket_lift_coupling)
+        hinge_drop = float(lk.arm_pivot_y_m) + self.arm_len * math.sin(self.lift_min)
+        if hinge_drop < 0.1:
+            from ruledsl.errors import ConfigError
+
+            raise ConfigError("machine.linkage: with the arm at its lower stop the bucket hinge is "
+                              f"{hinge_drop:.2f} m above the ground; the planar bucket needs >= 0.1 m")
+        self.bg = BucketGeometry.of(m.bucket, hinge_drop)
+        self.poly = self.bg.content_polygon()
         m_total = float(m.chassis.operating_mass_kg)
         m_bucket = float(m.bucket.mass_kg)
         m_ch = m_total - ARM_MASS - m_bucket - 2 * AXLE_MASS
@@ -144,12 +151,13 @@ class Loader:
         self.arm = pymunk.Body(ARM_MASS, ARM_MASS * self.arm_len**2 / 12)
         self.arm.position = (px + self.arm_len / 2 * math.cos(a0), py + self.arm_len / 2 * math.sin(a0))
         self.arm.angle = a0
-        arm_seg = pymunk.Segment(self.arm, (-self.arm_len / 2, 0.0), (self.arm_len / 2 - 0.3, 0.0), 0.12)
+        arm_seg = pymunk.Segment(self.arm, (-self.arm_len / 2, 0.0), (self.arm_len / 2 - 0.6, 0.0), 0.12)
         arm_seg.friction = 0.6
         # --- bucket
         self.bucket = pymunk.Body(m_bucket, m_bucket * 0.45)
         self.bucket.position = (px + self.arm_len * math.cos(a0), py + self.arm_len * math.sin(a0))
-        self.bucket.angle = 0.0
+        self.bucket.center_of_gravity = (0.45 * self.bg.edge_x, 0.25 * (self.bg.wall_top[1] - self.bg.pin_height))
+        self.bucket.angle = self.coupling * a0  # tilt angle 0: bucket level with the arm down
         pts = self.bg.outline()
         bseg = [pymunk.Segment(self.bucket, pts[i], pts[i + 1], 0.03) for i in range(len(pts) - 1)]
         for s in bseg:
@@ -175,7 +183,12 @@ class Loader:
         jb = pymunk.PivotJoint(self.arm, self.bucket, (self.bucket.position.x, self.bucket.position.y))
         jb.max_force = cap
         self.lift_limit = pymunk.RotaryLimitJoint(self.chassis, self.arm, self.lift_min, self.lift_max)
-        self.tilt_limit = pymunk.RotaryLimitJoint(self.chassis, self.bucket, self.tilt_min, self.tilt_max)
+        # the tilt stops hold the tilt angle (bucket minus coupling x lift); the hydraulics' cushions
+        # stop the cylinder there, and this wider hard limit catches what pushes past them
+        c = self.coupling
+        self.tilt_limit = pymunk.RotaryLimitJoint(self.chassis, self.bucket,
+                                                  self.tilt_min + c * min(self.lift_min, 0.0) - 0.05,
+                                                  self.tilt_max + c * self.lift_max + 0.05)
         self.lift_limit.max_force = cap * self.arm_len
         self.tilt_limit.max_force = cap * 1.5
         # SimpleMotor(a, b, rate) drives w_a - w_b = rate, so a rate of -r turns b at +r relative to a
@@ -217,8 +230,16 @@ class Loader:
 
     @property
     def tilt_angle(self) -> float:
-        """Bucket attitude relative to the chassis (what the tilt stops limit)."""
-        return self.bucket.angle - self.chassis.angle
+        """Tilt angle (relative to the arm-level pose): bucket attitude minus coupling x lift."""
+        return self.bucket.angle - self.chassis.angle - self.coupling * self.lift_angle
+
+    @property
+    def lift_rate(self) -> float:
+        return self.arm.angular_velocity - self.chassis.angular_velocity
+
+    @property
+    def tilt_rate(self) -> float:
+        return self.bucket.angular_velocity - self.chassis.angular_velocity - self.coupling * self.lift_rate
 
     def wheel_speed(self) -> float:
         """Wheel angular speed relative to the chassis, + rolling forward (+x)."""
@@ -273,5 +294,6 @@ class Loader:
             br.max_force = brake_torque / 2.0
         self.lift_motor.rate = -lift_rate
         self.lift_motor.max_force = lift_cap
-        self.tilt_motor.rate = -tilt_rate
+        # the bucket turns relative to the chassis at the tilt rate plus coupling x the arm's rate
+        self.tilt_motor.rate = -(tilt_rate + self.coupling * self.lift_rate)
         self.tilt_motor.max_force = tilt_cap

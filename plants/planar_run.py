@@ -60,7 +60,7 @@ class Simulation:
         self.loader.translate(-ex0)
         self.top = TopView(machine, x0=-ex0)
         self.geom = Geometry.of(site, self.toe0)
-        self.drive = Powertrain(machine)
+        self.drive = Powertrain(machine, self.loader.lift_min)
         self.t = 0.0
         self.k = 0
         self.haul = False
@@ -99,11 +99,12 @@ class Simulation:
         m_total = ld.mass
         roll = float(self.machine.tyres.rolling_resistance) * m_total * 9.81 * ld.R
         brake_max = float(self.machine.brakes.max_torque_Nm)
+        
         space = self.world.space
         for _ in range(n):
             w = ld.wheel_speed()
             out = d.advance(dts, throttle, lift, tilt, w, self._lift_tq, self._tilt_tq,
-                            ld.arm.angular_velocity, ld.bucket.angular_velocity)
+                            ld.lift_angle, ld.tilt_angle)
             ld.set_gear_ratio(d.ratio())
             roll_t = -roll * max(-1.0, min(1.0, w / 0.2))
             ld.apply(out.wheel_torque, brake * brake_max, roll_t, out.lift_rate, out.tilt_rate,
@@ -149,7 +150,11 @@ class Simulation:
         p[1:] = np.maximum(p[1:], prof[:-1])
         p[:-1] = np.maximum(p[:-1], prof[1:])
         self.prof = p
-        above = np.nonzero(p > 0.2)[0]
+        # the toe: the first place where material lies two layers deep on the ground (a particle
+        # perched on the bucket or a lone one on the ground is not the pile)
+        low = pile & (pos[:, 1] < 0.6)
+        lp = surface_profile(pos[low], w.radius[low], x_lo, w.back_wall_x + 0.6, BIN)
+        above = np.nonzero((lp > 0.2) & (np.roll(lp, -1) > 0.2))[0]
         self.toe = x_lo + BIN * float(above[0]) if above.size else w.back_wall_x
 
     def _height_at(self, x: float) -> float:
@@ -227,8 +232,8 @@ class Simulation:
                 self._read()
                 return
             # carried particles that fell out of the bucket: into the truck, or spilled
+            # anything that leaves the bucket above the body lands in it (whatever the bucket's height)
             _, over = self.top.truck_relation(self.geom, self.edge_ahead)
-            over = over and self._bucket_low() > self.geom.side_height
             ey = ld.edge()[1]
             b = ld.bucket
             floor = min(ey, b.position.y - ld.bg.pin_height)
@@ -280,9 +285,9 @@ class Simulation:
         # jammed bucket: an actuator at its force cap, commanded but not moving, not at a stop
         for name, lever, tq, cap, rate, ang, lo, hi, w_rel in (
             ("lift", lift, self._lift_tq, self._caps[0], self._rates[0], ld.lift_angle, ld.lift_min, ld.lift_max,
-             ld.arm.angular_velocity - c.angular_velocity),
+             ld.lift_rate),
             ("tilt", tilt, self._tilt_tq, self._caps[1], self._rates[1], ld.tilt_angle, ld.tilt_min, ld.tilt_max,
-             ld.bucket.angular_velocity - c.angular_velocity),
+             ld.tilt_rate),
         ):
             at_stop = (lever > 0 and ang >= hi - STOP_TOL) or (lever < 0 and ang <= lo + STOP_TOL)
             blocked = (abs(lever) > 0.3 and cap > 0 and abs(tq) >= 0.97 * cap and not at_stop
@@ -325,7 +330,9 @@ class Simulation:
         if self.haul:
             in_pile, depth, slope = False, 0.0, self._slope_at(self.toe)
         else:
-            depth = max(0.0, self._height_at(ex + 0.1) - ey) if ex >= self.toe - 0.05 else 0.0
+            # two probes 0.3 m apart ahead of the edge: one particle perched on the edge is no pile
+            surf = min(self._height_at(ex + 0.1), self._height_at(ex + 0.4))
+            depth = max(0.0, surf - ey) if ex >= self.toe - 0.05 else 0.0
             in_pile = depth > 0.02
             slope = self._slope_at(ex)
         payload = float(np.sum(self.world.mass[self.inb]))
@@ -333,7 +340,9 @@ class Simulation:
         tv = self.top
         e_top = tv.point_ahead(self.edge_ahead)
         d_truck, over = tv.truck_relation(self.geom, self.edge_ahead)
-        over = over and self._bucket_low() > self.geom.side_height
+        # the operator sees the bucket clear the side when its hinge is well above it (the edge of a
+        # dumping bucket swings lower, as on a real machine's dump clearance)
+        over = over and ld.bucket.position.y > self.geom.side_height + 0.3
         if depth > self.max_depth:
             self.max_depth = depth
             self.snapshot = self._frame()
@@ -351,7 +360,7 @@ class Simulation:
             "edge_in_pile": 1.0 if in_pile else 0.0,
             "edge_bearing": bearing,
             "pile_slope": slope,
-            "attack_angle": wrap(bucket_angle - bearing),
+            "attack_angle": wrap(bearing - bucket_angle),
             "clearance_angle": wrap(slope - bucket_angle),
             "bucket_to_slope": wrap(bucket_angle - slope),
             "bucket_fill": min(1.5, payload / rated),
@@ -370,17 +379,16 @@ class Simulation:
             "gear_engaged": 1.0 if d.engaged else 0.0,
         }
         w_e = d.w_e
-        t_brake = d.t_e - float(self.machine.engine.friction_Nm) * (w_e / (self.machine.engine.rated_speed_rpm
-                                                                         * math.pi / 30))
+        t_brake = d.t_brake
         tel = {
             "engine_torque": t_brake,
             "power_engine": t_brake * w_e,
             "power_drivetrain": d.t_pump * w_e,
             "power_hydraulics": d.p_hyd,
             "fuel_rate": d.fuel_rate,
-            "converter_slip": 1.0 - d.sr_now,
+            "converter_slip": d.converter_slip(),
             "converter_speed_ratio": d.sr_now,
-            "pump_displacement": float(self.machine.hydraulics.displacement_m3) if d.q_pump > 0 else 0.0,
+            "pump_displacement": d.disp,
             "pump_pressure": d.p_pump,
             "lift_pressure": d.p_lift,
             "tilt_pressure": d.p_tilt,
