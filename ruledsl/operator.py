@@ -330,6 +330,17 @@ class BatchOperator:
         self._t_prev: float | None = None
         self._transitions = np.zeros(self.n, dtype=np.int64)
 
+    def start_in(self, phase: str | np.ndarray) -> None:
+        """Fresh state with every operator in ``phase`` (a name, or an array of phase indices)."""
+        self.reset()
+        if isinstance(phase, str):
+            self._phase[:] = self.compiled.phases.index(phase)
+        else:
+            idx = np.asarray(phase, dtype=np.int64)
+            if idx.shape != (self.n,) or idx.min() < 0 or idx.max() >= len(self.compiled.phases):
+                raise ConfigError(f"start_in needs {self.n} phase indices in 0..{len(self.compiled.phases) - 1}")
+            self._phase[:] = idx
+
     def _gather(self, signals: Mapping, P: list, idx: np.ndarray):
         g = {}
         for name in self._read:
