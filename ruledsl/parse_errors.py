@@ -120,6 +120,8 @@ def describe_unexpected_token(exc, lines: list[str]) -> tuple[str, int | None, i
             line, col = tok.end_line, tok.end_column
     elif tok.type == "_DEDENT":
         found = "end of block"
+        if line is not None and not any(ln.strip() for ln in lines[line:]):
+            found = "end of file"
     elif tok.type == "$END":
         found = "end of file"
         line = None

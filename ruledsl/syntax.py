@@ -274,11 +274,13 @@ def _last_line(lines: list[str]) -> int:
 def _check_depth(tree: Tree, file: str, lines: list[str]) -> None:
     """Refuse trees deeper than MAX_DEPTH (plus the statement levels), without recursing."""
     limit = MAX_DEPTH + 4
-    stack = [(tree, 0)]
+    stack: list[tuple[Tree, int, Tree | None]] = [(tree, 0, None)]
     while stack:
-        node, depth = stack.pop()
+        node, depth, root = stack.pop()
+        if root is None and node.data in _EXPR_RULES:
+            root = node  # report at the start of the outermost expression, where the nesting begins
         if depth > limit:
-            meta = node.meta
+            meta = (root or node).meta
             line = getattr(meta, "line", None) or 1
             col = getattr(meta, "column", None) or 1
             raise DslSyntaxError(
@@ -287,11 +289,13 @@ def _check_depth(tree: Tree, file: str, lines: list[str]) -> None:
             )
         for child in node.children:
             if isinstance(child, Tree):
-                stack.append((child, depth + 1))
+                stack.append((child, depth + 1, root))
 
 
 # ------------------------------------------------------------------------------------ tree -> AST
 _CALL_SHAPES = ("step", "step5", "latch")
+_EXPR_RULES = {"binary", "unary", "number", "boolean", "name", "phase_ref", "call", "group", "call_args", "point",
+               "keyword_arg"}
 _STATEMENTS = {"ruleset_decl", "allow", "param", "let", "assign", "transition", "given", "for_clause", "expect"}
 
 

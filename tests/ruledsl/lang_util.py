@@ -63,6 +63,7 @@ phase done final:
 
 example "high slip cuts throttle" in fill:
     given wheel_slip = 0.4, edge_bearing = 30 deg, pile_slope = 35 deg
+    for 2 s
     expect throttle < 0.6
 
 example "the slip rule alone, after 2 s" in fill rule traction_control_1:
