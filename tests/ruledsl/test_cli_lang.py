@@ -64,9 +64,9 @@ def test_check_with_the_default_plant_and_the_shipped_ruleset():
 
 
 def test_unknown_plant_is_an_error_not_a_traceback(valid):
-    code, out, err = run_cli("check", "--plant", "lumpd", str(valid))
+    code, _out, err = run_cli("check", "--plant", "lumpd", str(valid))
     assert code == 1 and "unknown plant 'lumpd' (did you mean 'lumped'?)" in err
-    code, out, err = run_cli("check", "--plant", "no.such.module:Plant", str(valid))
+    code, _out, err = run_cli("check", "--plant", "no.such.module:Plant", str(valid))
     assert code == 1 and "cannot load plant" in err and "Traceback" not in err
     code, _out, err = run_cli("check", "--plant", "tests.ruledsl.lang_util:SPEC", str(valid))
     assert code == 1 and "has no class attribute 'spec'" in err
@@ -130,6 +130,7 @@ def test_check_path_does_not_import_heavy_libraries():
         f"main(['check', '--quiet', '--plant', {PLANT!r}, {str(SHIPPED)!r}])\n"
         "print(json.dumps([m for m in ('scipy', 'pandas', 'matplotlib') if m in sys.modules]))\n"
     )
-    res = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True, text=True, cwd=REPO, timeout=120)
+    res = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True, text=True, cwd=REPO,
+                         timeout=120)
     assert res.returncode == 0, res.stderr
     assert json.loads(res.stdout.strip().splitlines()[-1]) == []
