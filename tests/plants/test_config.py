@@ -53,15 +53,21 @@ def test_medium_file_writes_every_field_explicitly():
     assert not missing, f"medium.toml does not restate {sorted(missing)}"
 
 
-def test_medium_marks_placeholders():
-    text = builtin_path("machine", "medium").read_text()
-    assert text.count("[U]") >= 10
-    # every value line carries a tag comment or sits under a commented table/array
+@pytest.mark.parametrize(("kind", "name"), [("machine", "medium"), ("site", "default")])
+def test_every_value_carries_a_source_tag(kind, name):
+    """Each value line, or a comment above it in its table, says [V], [D], [U] ... where it is from."""
+    tag = re.compile(r"\[(V|V-abs|D|U|D/U|V bands)\]")
+    text = builtin_path(kind, name).read_text()
+    tagged_table = False
     for line in text.splitlines():
-        if re.match(r"^\w+\s*=", line) and not line.startswith(("name", "description", "full_load", "speed_ratio",
-                                                                 "torque_ratio", "capacity_K", "forward", "bore",
-                                                                 "stroke", "count", "extends")):
-            assert "#" in line, line
+        stripped = line.strip()
+        if stripped.startswith("["):
+            tagged_table = False
+        elif stripped.startswith("#"):
+            tagged_table = tagged_table or bool(tag.search(stripped))
+        elif "=" in stripped and stripped.split("=")[0].strip() not in ("name", "description", "extends"):
+            assert tag.search(line) or tagged_table, f"{name}.toml: no source tag for: {line}"
+    assert text.count("[U]") >= (10 if kind == "machine" else 5)  # the placeholders are marked as such
 
 
 def test_weak_converter_extends_medium():
