@@ -1,0 +1,123 @@
+"""Fuzzing the front end: random text and mutated rule files give success or a RuledslError, nothing else.
+
+Derandomised, so CI sees the same cases every run; the whole module takes well under 30 s.
+Checked rulesets are also compiled: whatever passes the checker must compile or fail cleanly.
+"""
+
+from __future__ import annotations
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from ruledsl.check import check
+from ruledsl.errors import RuledslError
+from ruledsl.syntax import parse_bytes, parse_text
+from tests.ruledsl.lang_util import SPEC, VALID
+
+SETTINGS = settings(derandomize=True, deadline=None, max_examples=250,
+                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+
+# Pieces of the language, so random text often gets past the lexer.
+TOKENS = [
+    "ruleset", '"x"', "allow", "unsensed", "param", "let", "phase", "initial", "final", "rule", "example",
+    "in", "given", "for", "expect", "when", "after", "while", "ramp", "and", "or", "not", "true", "false",
+    "step", "step5", "latch", "until", "abs", "min", "max", "clamp", "integral", "held", "time_in_phase",
+    "throttle", "brake", "steer", "lift", "tilt", "gear", "F1", "N", "R2", "wheel_slip", "speed",
+    "edge_in_pile", "converter_slip", "lift_angle", "a", "b", "fill",
+    "=", "*=", "+=", "->", "(", ")", ",", ":", "+", "-", "*", "/", "<", "<=", ">", ">=", "==", "!=",
+    "0", "1", "0.15", "2.5", "1e3", "5 deg", "0.8/s", "2 s", "10 km/h", "50%", "3 furlong",
+    "\n", "\n    ", "\n        ", " ", "  ", "\t", "#", "# c\n", "\r\n", "\x00", "é",
+]
+
+
+def outcome(text: str) -> str:
+    """Run text through parse and check (and compile when it checks); only RuledslError may escape."""
+    try:
+        checked = check(parse_text(text, "fuzz.rules"), SPEC)
+    except RuledslError as exc:
+        str(exc)  # formatting the message must not fail either
+        assert exc.file == "fuzz.rules" or any(d.span and d.span.file == "fuzz.rules" for d in exc.diagnostics)
+        return "error"
+    from ruledsl.compile import compile_ruleset
+
+    try:
+        compile_ruleset(checked)
+    except RuledslError as exc:
+        str(exc)
+        return "compile-error"
+    return "ok"
+
+
+@SETTINGS
+@given(st.text(max_size=300))
+def test_random_unicode_text(text):
+    outcome(text)
+
+
+@SETTINGS
+@given(st.lists(st.sampled_from(TOKENS), max_size=60).map(" ".join))
+def test_random_token_soup(text):
+    outcome(text)
+
+
+@SETTINGS
+@given(st.lists(st.sampled_from(TOKENS), max_size=60).map("".join))
+def test_random_token_soup_on_a_valid_header(text):
+    outcome('ruleset "f"\n' + text)
+
+
+@SETTINGS
+@given(st.binary(max_size=300))
+def test_random_bytes(data):
+    try:
+        parse_bytes(data, "fuzz.rules")
+    except RuledslError as exc:
+        assert exc.file == "fuzz.rules"
+
+
+LINES = VALID.splitlines(keepends=True)
+
+
+@st.composite
+def mutated(draw) -> str:
+    """VALID with a few edits: cut, duplicate, drop or swap lines, insert tokens, flip characters."""
+    text = VALID
+    for _ in range(draw(st.integers(1, 4))):
+        kind = draw(st.sampled_from(["cut", "dup", "drop", "swap", "insert", "replace", "truncate", "indent"]))
+        n = len(text)
+        if n == 0:
+            break
+        i = draw(st.integers(0, n - 1))
+        j = draw(st.integers(i, min(n, i + 40)))
+        if kind == "cut":
+            text = text[:i] + text[j:]
+        elif kind == "dup":
+            text = text[:j] + text[i:j] + text[j:]
+        elif kind == "insert":
+            text = text[:i] + draw(st.sampled_from(TOKENS)) + text[i:]
+        elif kind == "replace":
+            text = text[:i] + draw(st.characters(codec="utf-8")) + text[i + 1:]
+        elif kind == "truncate":
+            text = text[:i]
+        else:
+            lines = text.splitlines(keepends=True)
+            a = draw(st.integers(0, len(lines) - 1))
+            b = draw(st.integers(0, len(lines) - 1))
+            if kind == "drop":
+                del lines[a]
+            elif kind == "swap":
+                lines[a], lines[b] = lines[b], lines[a]
+            else:
+                lines[a] = "    " + lines[a]
+            text = "".join(lines)
+    return text
+
+
+@SETTINGS
+@given(mutated())
+def test_mutated_valid_file(text):
+    outcome(text)
+
+
+def test_the_unmutated_file_is_ok():
+    assert outcome(VALID) == "ok"
