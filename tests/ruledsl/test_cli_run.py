@@ -220,3 +220,22 @@ def test_lumped_bad_machine_file_names_file_and_field(loader_rules, tmp_path, ca
     assert rc == 1
     err = capsys.readouterr().err
     assert f"{bad}:3:1: error: field 'engine.inertia_kgm2': Input should be greater than 0" in err
+
+
+def test_ruledsl_run_with_no_options(tmp_path, monkeypatch, capsys):
+    """The main job: shipped rules, lumped plant, default machine and site, files under runs/."""
+    monkeypatch.chdir(tmp_path)
+    rc = main(["run"])
+    assert rc in (0, 1)  # completed or a failed run that says why; never a crash or a usage error
+    (run_dir,) = list((tmp_path / "runs").iterdir())
+    assert run_dir.name.startswith("short_loading_cycle-lumped-")
+    s, df = read(run_dir)
+    assert (s["plant"], s["machine"], s["site"]) == ("lumped", "medium", "default")
+    assert s["ruleset"].endswith("short_loading_cycle.rules")
+    assert rc == (0 if s["completed"] else 1)
+    steps = round(s["simulated_time_s"] * 50)
+    # one row per operator step; a failed plant's last observation is one more
+    assert len(df) == steps if s["completed"] else len(df) in (steps, steps + 1)
+    assert s.get("figures") or s.get("figure_error")
+    out = capsys.readouterr().out
+    assert ("completed:" in out) if s["completed"] else ("FAILED:" in out)
