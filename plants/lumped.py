@@ -145,8 +145,8 @@ def derivatives(p: LumpedParams, x: list[float], u: tuple, want_aux: bool = Fals
     mass = p.mass_op + m_load
 
     # --- linkage and pile
-    beta = link.bucket_angle(tl, tt)
-    efwd, ey = link.edge(tl, tt)
+    pose = link.pose(tl, tt)
+    beta, _, hy, efwd, ey, lx, ly = pose[:7]
     cpsi, spsi = math.cos(psi), math.sin(psi)
     ex_rel = X + cpsi * efwd - p.toe_x
     depth = pile.depth_below(ex_rel, ey)
@@ -159,15 +159,14 @@ def derivatives(p: LumpedParams, x: list[float], u: tuple, want_aux: bool = Fals
         f_y = pile.vertical_force(depth, beta, v, lift)
         # The pile cannot hold the bucket down harder than the machine's weight can resist: at most
         # until the rear wheels unload (beyond that the bucket rides up in the pile instead).
-        lx0 = link.load_centre(tl, tt)[0]
-        rear0 = (p.mass_op * G * p.cg_x - m_load * G * lx0 + f_x * ey) / p.wheelbase
+        rear0 = (p.mass_op * G * p.cg_x - m_load * G * lx + f_x * ey) / p.wheelbase
         f_y_max = rear0 * p.wheelbase / efwd if efwd > 0.1 and rear0 > 0.0 else 0.0
         f_y = min(f_y, f_y_max)
     else:
         f_x = dfx_du = f_y = 0.0
-    hs = hyd_m.operate(we, lift, tilt, link.lift_torque(w_bucket, f_x, f_y, tl, tt),
-                       link.tilt_torque(w_bucket, f_x, f_y, tl, tt), tl, tt, link)
-    erx, ery = link.edge_rate(tl, tt, hs.lift_rate, hs.tilt_rate)
+    tq_lift, tq_tilt = link.pose_torques(pose, w_bucket, f_x, f_y)
+    hs = hyd_m.operate(we, lift, tilt, tq_lift, tq_tilt, tl, tt, link)
+    erx, ery = link.pose_edge_rate(pose, hs.lift_rate, hs.tilt_rate)
     u_e = v + erx
 
     # --- engine, converter, drive line
@@ -218,10 +217,8 @@ def derivatives(p: LumpedParams, x: list[float], u: tuple, want_aux: bool = Fals
     in_pile = depth > 0.0
     fill = pile.fill_rate(depth, beta, u_e, vol)
     spill = pile.spill_rate(vol, beta, in_pile)
-    lx, ly = link.load_centre(tl, tt)
     over = False
     if spill > 0.0 or want_aux:
-        _hx, hy = link.hinge(tl)
         low = min(ey, hy - link.hinge_drop)
         if low > p.truck_side:
             qx = X + cpsi * lx - p.truck_c[0]
@@ -249,7 +246,7 @@ def derivatives(p: LumpedParams, x: list[float], u: tuple, want_aux: bool = Fals
         aux.edge_fwd, aux.edge_y, aux.edge_x, aux.u_e, aux.w_e = efwd, ey, ex_rel, u_e, ery
         aux.depth, aux.beta, aux.over_truck, aux.load_x, aux.load_y, aux.fuel = depth, beta, over, lx, ly, fuel
         aux.ax = dv
-        aux.hinge_y = link.hinge(tl)[1]
+        aux.hinge_y = hy
         aux.front, aux.rear = axle_loads(
             p.mass_op, p.cg_x, p.cg_h, p.wheelbase, ax=dv, bucket_load=m_load * G, bucket_x=lx,
             pile_fx=f_x, pile_fy=f_y, edge_x=efwd, edge_y=ey,
@@ -298,7 +295,7 @@ class LumpedPlant:
 
     spec = SPEC
 
-    def __init__(self, *, integrator: str = "imex", substep: float = 0.005, rtol: float = 1e-8) -> None:
+    def __init__(self, *, integrator: str = "imex", substep: float = 0.01, rtol: float = 1e-8) -> None:
         if integrator not in ("imex", "radau"):
             raise PlantError(f"lumped: unknown integrator {integrator!r} (use 'imex' or 'radau')")
         if not (substep > 0 and math.isfinite(substep)):
@@ -485,8 +482,16 @@ class LumpedPlant:
         if status == "ok":
             if we < 0.5 * p.engine.w_low_idle:
                 status, reason = "failed", f"engine stalled ({we * 30 / math.pi:.0f} rpm)"
-            elif a.rear < 0.0 and a.depth <= 0.0 and a.edge_y > 0.05:
-                status, reason = "failed", f"machine tipped forward (rear axle load {a.rear / 1e3:.1f} kN)"
-            elif a.front < 0.0:
-                status, reason = "failed", f"machine tipped backward (front axle load {a.front / 1e3:.1f} kN)"
+            else:
+                # Tipping is judged on the static balance: a braking or accelerating machine may lift
+                # its rear wheels for a moment (a quasi-static model has no pitch to let it rock back),
+                # a bucket load beyond the tipping load tips it over.  In the pile or on the ground the
+                # bucket is supported.
+                front_s, rear_s = axle_loads(
+                    p.mass_op, p.cg_x, p.cg_h, p.wheelbase, bucket_load=p.density * vol * G, bucket_x=a.load_x,
+                )
+                if rear_s < 0.0 and a.depth <= 0.0 and a.edge_y > 0.05:
+                    status, reason = "failed", f"machine tipped forward (static rear axle load {rear_s / 1e3:.1f} kN)"
+                elif front_s < 0.0:
+                    status, reason = "failed", f"machine tipped backward (front axle load {front_s / 1e3:.1f} kN)"
         return StepResult(self._t, signals, telemetry, status, reason, info)

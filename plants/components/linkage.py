@@ -98,6 +98,37 @@ class LinkageModel:
         hx, hy = self.hinge(lift)
         return hx + 0.5 * self.depth * math.cos(b), hy + 0.5 * self.depth * math.sin(b)
 
+    def pose(self, lift: float, tilt: float) -> tuple[float, ...]:
+        """Everything the plants need per step, with the trigonometry done once.
+
+        Returns ``(beta, hinge_x, hinge_y, edge_x, edge_y, load_x, load_y, cos_lift, sin_lift, cos_beta,
+        sin_beta)`` with the same definitions as :meth:`bucket_angle`, :meth:`hinge`, :meth:`edge`
+        and :meth:`load_centre`.
+        """
+        b = tilt + self.coupling * lift
+        cl, sl = math.cos(lift), math.sin(lift)
+        cb, sb = math.cos(b), math.sin(b)
+        hx, hy = self.px + self.arm * cl, self.py + self.arm * sl
+        d, h = self.depth, self.hinge_drop
+        return (b, hx, hy, hx + d * cb + h * sb, hy + d * sb - h * cb, hx + 0.5 * d * cb, hy + 0.5 * d * sb,
+                cl, sl, cb, sb)
+
+    def pose_torques(self, pose: tuple[float, ...], weight: float, fx: float, fy: float) -> tuple[float, float]:
+        """(lift torque, tilt torque) of :meth:`lift_torque` and :meth:`tilt_torque` from a :meth:`pose`."""
+        _, hx, hy, ex, ey, lx, _, _, _, _, _ = pose
+        lift = weight * (lx - self.px) + fy * (ex - self.px) + fx * (self.py - ey)
+        tilt = weight * (lx - hx) + fy * (ex - hx) + fx * (hy - ey)
+        return lift, tilt
+
+    def pose_edge_rate(self, pose: tuple[float, ...], lift_rate: float, tilt_rate: float) -> tuple[float, float]:
+        """:meth:`edge_rate` from a :meth:`pose`."""
+        cl, sl, cb, sb = pose[7], pose[8], pose[9], pose[10]
+        brate = tilt_rate + self.coupling * lift_rate
+        d, h = self.depth, self.hinge_drop
+        ex = -self.arm * sl * lift_rate + (-d * sb + h * cb) * brate
+        ey = self.arm * cl * lift_rate + (d * cb + h * sb) * brate
+        return ex, ey
+
     def lift_torque(self, weight: float, fx: float, fy: float, lift: float, tilt: float) -> float:
         """Torque [N m] the lift cylinders must give about the arm pivot to hold the arm.
 
