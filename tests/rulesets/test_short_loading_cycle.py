@@ -164,42 +164,52 @@ def test_traction_control_2_integrated_slip_ramps_the_lift_up(ruleset):
 
 
 def test_velocity_vector_deviation_ramps_the_throttle_up(ruleset):
-    """|delta - epsilon| within vv_threshold: base throttle.  Beyond it the throttle rises,
-    monotonically and symmetrically, to base + vv_gain at vv_threshold + vv_band."""
+    """delta - epsilon up to vv_threshold: base throttle.  Beyond it (the bucket climbs more
+    steeply than the face) the throttle rises, monotonically, to base + vv_gain at
+    vv_threshold + vv_band, and stays there.  A bucket moving flatter than the face gets no
+    extra push: the lift, not the throttle, brings it up to the slope."""
     base, gain = FILL_PARAMS["fill_throttle"], FILL_PARAMS["vv_gain"]
     slope = 36 * DEG
-    devs_deg = [0, 2, 5, 8, 11, 14, 17, 20, 25, 36]
+    devs_deg = [0, 2, 5, 8, 11, 14, 17, 20, 25, 54, 144]
     up = [fill(ruleset, "velocity_vector", 1.0, edge_bearing=slope + d * DEG)["throttle"] for d in devs_deg]
-    down = [fill(ruleset, "velocity_vector", 1.0, edge_bearing=slope - d * DEG)["throttle"] for d in devs_deg]
+    down = [fill(ruleset, "velocity_vector", 1.0, edge_bearing=slope - d * DEG)["throttle"] for d in devs_deg[:-2]]
     for d, g in zip(devs_deg, up):
         assert g == pytest.approx(base + step3(d * DEG, 5 * DEG, 0.0, 20 * DEG, gain), abs=1e-9), f"dev {d}"
-    assert up == pytest.approx(down)  # either way off the slope
     assert nondecreasing(up)
     assert up[2] == pytest.approx(base) and up[3] > base  # threshold
-    assert up[-1] == pytest.approx(base + gain) and up[-3] == pytest.approx(up[-1])  # saturates
+    assert up[-1] == pytest.approx(base + gain) and up[-4] == pytest.approx(up[-1])  # saturates
+    assert down == pytest.approx([base] * len(down))  # flatter than the face: no push
+    # the extra pedal comes at vv_rate (1.5/s), not at once
+    early = fill(ruleset, "velocity_vector", 0.1, edge_bearing=slope + 40 * DEG)["throttle"]
+    assert base < early <= base + 1.5 * (0.1 + 1.0 / RATE) + 1e-9
 
 
-def test_bucket_attitude_curls_back_when_gamma_and_alpha_exceed_their_targets(ruleset):
-    """The tilt rises with the angle of attack above attack_target (alpha well above its
-    target), monotonically to attitude_gain; it stays 0 while alpha is at or below its target."""
+def test_bucket_attitude_curls_back_when_gamma_or_alpha_exceeds_its_target(ruleset):
+    """The tilt rises with the larger excess of gamma over attack_target and of alpha over
+    clearance_target, monotonically from 0 at the target to attitude_gain a band above it; with
+    both angles at or below their targets the rule leaves the tilt alone."""
     gain = FILL_PARAMS["attitude_gain"]
     attacks_deg = [0, 5, 10, 12, 14, 16, 18, 20, 25, 40]
-    got = [fill(ruleset, "bucket_attitude", 1.0, attack_angle=a * DEG, clearance_angle=40 * DEG)["tilt"]
+    got = [fill(ruleset, "bucket_attitude", 1.0, attack_angle=a * DEG, clearance_angle=0.0)["tilt"]
            for a in attacks_deg]
     for a, g in zip(attacks_deg, got):
         assert g == pytest.approx(step3((a - 10) * DEG, 0.0, 0.0, 10 * DEG, gain), abs=1e-9), f"gamma {a}"
     assert nondecreasing(got)
     assert got[2] == 0.0 and got[3] > 0.0  # starts at the target
     assert got[-1] == pytest.approx(gain) and got[-3] == pytest.approx(gain)
-    # the same sweep over alpha with gamma far above its target
+    # the same sweep over alpha with gamma below its target
     clearances_deg = [0, 5, 7, 9, 11, 13, 15, 30]
-    by_alpha = [fill(ruleset, "bucket_attitude", 1.0, attack_angle=40 * DEG, clearance_angle=c * DEG)["tilt"]
+    by_alpha = [fill(ruleset, "bucket_attitude", 1.0, attack_angle=0.0, clearance_angle=c * DEG)["tilt"]
                 for c in clearances_deg]
+    for c, g in zip(clearances_deg, by_alpha):
+        assert g == pytest.approx(step3((c - 5) * DEG, 0.0, 0.0, 10 * DEG, gain), abs=1e-9), f"alpha {c}"
     assert nondecreasing(by_alpha) and by_alpha[1] == 0.0 and by_alpha[2] > 0.0
-    assert by_alpha[-1] == pytest.approx(gain)
-    # alpha at its target: no curl however large gamma is (the bucket never curls past alpha)
-    for a in (15, 30, 60):
-        assert fill(ruleset, "bucket_attitude", 1.0, attack_angle=a * DEG, clearance_angle=5 * DEG)["tilt"] == 0.0
+    # the larger excess counts: gamma 4 deg over, alpha 8 deg over -> the alpha value
+    both = fill(ruleset, "bucket_attitude", 1.0, attack_angle=14 * DEG, clearance_angle=13 * DEG)["tilt"]
+    assert both == pytest.approx(step3(8 * DEG, 0.0, 0.0, 10 * DEG, gain))
+    # both at their targets or below: no curl (the bucket attitude is already right)
+    for a, c in ((10, 5), (0, 0), (-20, -10)):
+        assert fill(ruleset, "bucket_attitude", 1.0, attack_angle=a * DEG, clearance_angle=c * DEG)["tilt"] == 0.0
 
 
 def _trigger_sweep(ruleset, rule, signal, threshold_deg):
@@ -244,7 +254,7 @@ def test_all_rules_together_combine_as_the_language_says(ruleset):
     bucket climbing along the slope the throttle is cut to base * floor."""
     out = fill(ruleset, None, 2.0, wheel_slip=0.6)
     assert out["throttle"] == pytest.approx(FILL_PARAMS["fill_throttle"] * FILL_PARAMS["tc1_floor"])
-    out = fill(ruleset, None, 2.0, wheel_slip=0.6, edge_bearing=0.0)
+    out = fill(ruleset, None, 2.0, wheel_slip=0.6, edge_bearing=66 * DEG)
     assert out["throttle"] == pytest.approx(0.6 * 0.4 + 0.3)
 
 
