@@ -91,7 +91,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             (out / name).unlink(missing_ok=True)
         shutil.rmtree(out / "runs", ignore_errors=True)
     progress = None if args.quiet else Progress()
-    with open_executor(args.workers, args.scheduler) as handle:
+    with open_executor(args.workers, args.scheduler, plant=plan.plant) as handle:
         if not args.quiet:
             print(f"ruledsl sweep: {args.plan} on {handle.describe}", file=sys.stderr)
         report = run_sweep(plan, ruleset, out, handle, keep_timeseries=args.keep_timeseries,

@@ -252,14 +252,40 @@ def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+# Imported once by the fork server, so every worker forks with them loaded (not ``fork`` of this
+# process: it may hold threads, e.g. a Dask client's or pyarrow's).
+PRELOAD = ("ruledsl.executors", "ruledsl.run", "ruledsl.api", "ruledsl.report.operability", "numpy",
+           "pandas", "pyarrow.parquet")
+
+
+def plant_module(name: str) -> str | None:
+    """The module that defines plant ``name`` (an entry point or "module:attr"), without importing it."""
+    from .plant import ENTRY_POINT_GROUP
+
+    if ":" in name:
+        return name.partition(":")[0]
+    from importlib.metadata import entry_points
+
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        if ep.name == name:
+            return ep.module
+    return None
+
+
 @contextmanager
-def local_pool(workers: int | None = None):
-    """A process pool of ``workers`` processes (default: the number of cores)."""
+def local_pool(workers: int | None = None, *, preload: tuple[str, ...] = ()):
+    """A process pool of ``workers`` processes (default: the number of cores).
+
+    Workers come from a fork server that has imported :data:`PRELOAD` and ``preload`` (e.g. the
+    plant's module), so a cold worker starts in milliseconds instead of re-importing numpy, pandas
+    and ruledsl; each still compiles the ruleset once (see :func:`execute`).
+    """
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
     n = workers or os.cpu_count() or 1
     ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload([*PRELOAD, *preload])
     pool = ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_ignore_sigint)
     interrupted = False
     try:
@@ -305,8 +331,9 @@ def dask_executor(address: str, *, timeout: float = 10.0):
         client.close()
 
 
-def open_executor(workers: int | None = None, scheduler: str | None = None):
-    """The context manager for ``--workers`` / ``--scheduler``."""
+def open_executor(workers: int | None = None, scheduler: str | None = None, *, plant: str | None = None):
+    """The context manager for ``--workers`` / ``--scheduler`` (``plant``: preload its module)."""
     if scheduler:
         return dask_executor(scheduler)
-    return local_pool(workers)
+    mod = plant_module(plant) if plant else None
+    return local_pool(workers, preload=(mod,) if mod else ())

@@ -408,6 +408,9 @@ class ResultStore:
         self.parquet_every_s = parquet_every_s
         self._last_write = 0.0
         self._dirty = False
+        import pandas  # noqa: F401 - imported now, not inside the first run's result handling
+        import pyarrow.parquet  # noqa: F401
+
         self.dir.mkdir(parents=True, exist_ok=True)
         self._check_fingerprint(fingerprint)
         self._read_journal()
@@ -442,11 +445,11 @@ class ResultStore:
                 if rid in self.by_id and (row["status"] == "ok" or not retry_failed)}
 
     def add(self, row: dict[str, Any]) -> None:
+        # One line per run, flushed to the OS: a killed process (Ctrl-C, SIGKILL) loses nothing.
+        # No fsync: that guards against a power cut, at ~4 ms a run.
         line = json.dumps(row, allow_nan=True, default=str) + "\n"
         with self.journal.open("a", encoding="utf-8") as fh:
             fh.write(line)
-            fh.flush()
-            os.fsync(fh.fileno())
         self.rows[row["run_id"]] = row
         self._dirty = True
         if time.monotonic() - self._last_write >= self.parquet_every_s:
