@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import re
 from collections.abc import Iterable
 
 from . import ast
@@ -83,7 +84,8 @@ class Checker:
         check_examples(self)
         self.check_channels_set()
         if self.src.allow_unsensed and not self.unsensed_read:
-            self.warning("'allow unsensed' is not needed: no rule reads an unsensed signal", self.src.span)
+            self.warning("'allow unsensed' is not needed: no rule reads an unsensed signal", self.allow_span())
+        self.check_unused()
         diags = sorted(set(self.diags), key=_order)
         errors = [d for d in diags if d.severity == "error"]
         if errors:
@@ -100,6 +102,26 @@ class Checker:
             signals_read=frozenset(self.signals_read),
             warnings=tuple(diags),
         )
+
+    def allow_span(self) -> Span:
+        """Where ``allow unsensed`` is written (the AST keeps only the flag)."""
+        for i, line in enumerate(self.src.source.splitlines(), 1):
+            m = re.match(r"allow\s+unsensed\b", line)
+            if m:
+                return Span(self.src.file, i, 1, i, m.end() + 1, line)
+        return self.src.span
+
+    def check_unused(self) -> None:
+        """Params and lets that nothing reads: likely a typo or a leftover (warnings)."""
+        read = {n.name for n in ast.walk(self.rs) if isinstance(n, ast.Name)}
+        for ex in self.rs.examples:
+            read |= {n.name for e in ex.expects for n in ast.walk(e) if isinstance(n, ast.Name)}
+        for name, p in self.params.items():
+            if name not in read:
+                self.warning(f"param '{name}' is never used", p.span)
+        for name, let in self.let_nodes.items():
+            if name not in read:
+                self.warning(f"let '{name}' is never used", let.span)
 
     # ---- params
     def collect_params(self) -> None:
@@ -240,6 +262,10 @@ class Checker:
             return None
         if name in self.choices:
             return Ty("gear", None)
+        if name in {p.name for p in self.src.phases}:
+            self.error(f"'{name}' is a phase, not a value; only an example's expect compares phases "
+                       f"(expect phase == {name})", span)
+            return None
         if name in self.let_scope:
             where = self.let_scope[name]
             self.error(f"'{name}' is a named value of phase '{where}' only; move it to the top level to share it",

@@ -115,9 +115,15 @@ def test_unsensed_signal_needs_allow_unsensed():
     assert "converter_slip" in c.signals_read and c.warnings == ()
 
 
-def test_allow_unsensed_that_is_not_needed_is_a_warning():
-    assert warnings("allow unsensed\n" + phase("throttle = 1")) == [
-        "'allow unsensed' is not needed: no rule reads an unsensed signal"]
+def test_allow_unsensed_that_is_not_needed_is_a_warning_at_its_line():
+    fs = findings("# settings\nallow unsensed\n" + phase("throttle = 1"))
+    assert fs == [("warning", "'allow unsensed' is not needed: no rule reads an unsensed signal", 9, 1)]
+
+
+def test_unused_params_and_lets_are_warnings():
+    fs = findings("param used = 1\nparam spare = 2\nlet idle = 3\nlet seen = 4\n" + phase("throttle = used")
+                  + 'example "e" in a:\n    given spare = 1\n    expect seen > 0\n')
+    assert fs == [("warning", "param 'spare' is never used", 9, 1), ("warning", "let 'idle' is never used", 10, 1)]
 
 
 @pytest.mark.parametrize(
@@ -135,7 +141,8 @@ def test_writes_and_reads_of_the_wrong_kind(body, message):
 
 def test_phase_is_only_for_examples():
     errs = errors(phase("throttle = 1 while phase == a"))
-    assert errs[0] == "'phase' may only be compared in an example's expect: expect phase == NAME"
+    assert errs == ["'phase' may only be compared in an example's expect: expect phase == NAME",
+                    "'a' is a phase, not a value; only an example's expect compares phases (expect phase == a)"]
 
 
 def test_phase_lets_are_local_to_their_phase():
@@ -354,6 +361,19 @@ def test_examples_may_read_channels_lets_and_the_phase():
 def test_examples_do_not_count_as_reads_of_unsensed_signals():
     c = check_text(ex('example "t" in a:\n    given converter_slip = 0.2\n    expect throttle < 1\n'))
     assert "converter_slip" not in c.signals_read
+
+
+def test_the_reference_example_checks_with_the_documented_warnings():
+    import re
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "language.md").read_text(encoding="utf-8")
+    full = next(b for b in re.findall(r"```\n(.*?)```", doc, flags=re.DOTALL) if b.startswith('ruleset "'))
+    c = check(parse_text(full, "language.md"), SPEC)
+    assert [w.message for w in c.warnings] == [
+        "channel 'steer' is never set: it stays at the plant's neutral value 0.0",
+        "'allow unsensed' is not needed: no rule reads an unsensed signal",
+    ]
 
 
 def test_the_shipped_ruleset_checks():

@@ -40,7 +40,7 @@ def test_parser_is_built_once_per_process():
 def test_every_code_block_of_the_language_reference_parses():
     text = DOC.read_text(encoding="utf-8")
     blocks = re.findall(r"```(?:rules)?\n(.*?)```", text, flags=re.DOTALL)
-    files = [b for b in blocks if b.lstrip().startswith("ruleset")]
+    files = [b for b in blocks if b.lstrip().startswith('ruleset "')]
     assert files, "docs/language.md has no complete rule file"
     for block in files:
         parse_text(block, "docs/language.md")
