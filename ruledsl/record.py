@@ -1,11 +1,12 @@
 """The run recorder and the atomic file writers.
 
-:class:`Recorder` keeps one row per operator step in plain Python lists (cheap to append, no pandas
-on the per-step path) and turns them into a pandas DataFrame at the end: ``t``, ``phase``,
-``cycle``, every input, every signal and telemetry channel in spec order, then ``op.<let>`` for
-the operator's named values.  A let belongs to a phase, so a let column holds NaN in the rows of
-phases that do not have it; let columns appear in the order they are first seen (or as given).  Numbers are float64 (bools as 0.0 / 1.0); ``phase`` and discrete
-inputs (``gear``) are strings.
+:class:`Recorder` keeps one row per operator step in flat ``array('d')`` buffers (8 bytes a value,
+cheap to extend, no pandas on the per-step path: an hour at 50 Hz with 50 channels is ~70 MB) and
+turns them into a pandas DataFrame at the end: ``t``, ``phase``, ``cycle``, every input, every
+signal and telemetry channel in spec order, then ``op.<let>`` for the operator's named values.
+A let belongs to a phase, so a let column holds NaN in the rows of phases that do not have it; let
+columns come in the order given, then as first seen.  Numbers are float64 (bools 0.0 / 1.0);
+``phase`` and discrete inputs (``gear``) are strings.
 
 Writers replace their target atomically: they write a temporary file in the same directory and
 ``os.replace`` it over the target, so a reader (or a crash, or Ctrl-C) never sees half a file.
@@ -17,6 +18,7 @@ import json
 import math
 import os
 import tempfile
+from array import array
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -32,18 +34,25 @@ class Recorder:
         self.continuous = [i.name for i in inputs if getattr(i, "choices", None) is None]
         self.input_order = [i.name for i in inputs]
         self.signal_names = [s.name for s in signals]
-        self.t: list[float] = []
+        self.t = array("d")
         self.phase: list[str] = []
-        self.cycle: list[int] = []
-        self._num: list[list[float]] = []  # continuous inputs + signals, per row
-        self._disc: list[list[str]] = []
+        self.cycle = array("q")
+        self._num = array("d")  # continuous inputs + signals, row after row
+        self._disc: list[tuple[str, ...]] = []
         self._let_names: list[str] = list(dict.fromkeys(lets))
         self._let_set = set(self._let_names)
-        self._let_rows: list[list[float]] = []  # may be shorter than _let_names: padded with NaN
+        self._lets = array("d")  # len(_let_names) values per row
+        self._nan_lets = [math.nan] * len(self._let_names)
+        self._pick_inputs = _picker(self.continuous)
+        self._pick_signals = _picker(self.signal_names)
 
     @property
     def lets(self) -> list[str]:
         return list(self._let_names)
+
+    @property
+    def width(self) -> int:
+        return len(self.continuous) + len(self.signal_names)
 
     def __len__(self) -> int:
         return len(self.t)
@@ -57,31 +66,40 @@ class Recorder:
         observation: Mapping[str, float],
         values: Mapping[str, Any] | None = None,
     ) -> None:
-        """Append one row; a missing signal or let becomes NaN.
-
-        Kept lean (it runs once per operator step): values are stored as given and converted to
-        float64 once, in :meth:`frame`.
-        """
+        """Append one row; a missing signal or let becomes NaN.  Values must be numbers (or bools)."""
         nan = math.nan
-        row = [inputs[n] for n in self.continuous]
-        get = observation.get
-        row.extend([get(n, nan) for n in self.signal_names])
+        self._num.extend(self._pick_inputs(inputs))
+        try:
+            self._num.extend(self._pick_signals(observation))  # every signal there: the fast path
+        except KeyError:
+            get = observation.get
+            self._num.extend([get(n, nan) for n in self.signal_names])
         if values:
             if not values.keys() <= self._let_set:  # a let seen for the first time: a new column
-                for name in values:
-                    if name not in self._let_set:
-                        self._let_set.add(name)
-                        self._let_names.append(name)
+                self._widen([n for n in values if n not in self._let_set])
             vget = values.get
-            self._let_rows.append([vget(n, nan) for n in self._let_names])
-        else:
-            self._let_rows.append([])
+            self._lets.extend([vget(n, nan) for n in self._let_names])
+        elif self._nan_lets:
+            self._lets.extend(self._nan_lets)
         self.t.append(t)
         self.phase.append(phase)
         self.cycle.append(cycle)
-        self._num.append(row)
         if self.discrete:
-            self._disc.append([str(inputs[n]) for n in self.discrete])
+            self._disc.append(tuple(str(inputs[n]) for n in self.discrete))
+
+    def _widen(self, new: list[str]) -> None:
+        """Add let columns (NaN in the rows so far); rare, so rebuilding the buffer is fine."""
+        import numpy as np
+
+        old = len(self._let_names)
+        rows = len(self.t)
+        grid = np.full((rows, old + len(new)), np.nan)
+        if old and rows:
+            grid[:, :old] = np.frombuffer(self._lets, dtype=float).reshape(rows, old)
+        self._lets = array("d", grid.ravel().tolist())
+        self._let_names.extend(new)
+        self._let_set.update(new)
+        self._nan_lets = [math.nan] * len(self._let_names)
 
     def columns(self) -> list[str]:
         return ["t", "phase", "cycle", *self.input_order, *self.signal_names, *(f"op.{n}" for n in self.lets)]
@@ -89,27 +107,26 @@ class Recorder:
     def column(self, name: str) -> list[float]:
         """One continuous input, signal or let (``op.NAME``) as a list, without building a frame."""
         if name.startswith("op.") and name[3:] in self._let_set:
-            j = self._let_names.index(name[3:])
-            return [_num(r[j]) if j < len(r) else math.nan for r in self._let_rows]
-        j = [*self.continuous, *self.signal_names].index(name)
-        return [_num(row[j]) for row in self._num]
+            w = len(self._let_names)
+            return list(self._lets[self._let_names.index(name[3:]) :: w])
+        w = self.width
+        return list(self._num[[*self.continuous, *self.signal_names].index(name) :: w])
 
     def frame(self):
-        """The rows as a pandas DataFrame in :meth:`columns` order."""
+        """The rows as a pandas DataFrame in :meth:`columns` order (the arrays are copies)."""
         import numpy as np
         import pandas as pd
 
+        n = len(self.t)
         n_cont = len(self.continuous)
-        n_sig = len(self.signal_names)
-        width = n_cont + n_sig
-        num = _floats(self._num).reshape(len(self.t), width)
+        num = np.array(self._num, dtype=float).reshape(n, self.width)
         data: dict[str, Any] = {
             "t": np.array(self.t, dtype=float),
             "phase": pd.Series(self.phase, dtype=object),
             "cycle": np.array(self.cycle, dtype=np.int64),
         }
-        cont_index = {n: j for j, n in enumerate(self.continuous)}
-        disc_index = {n: j for j, n in enumerate(self.discrete)}
+        cont_index = {name: j for j, name in enumerate(self.continuous)}
+        disc_index = {name: j for j, name in enumerate(self.discrete)}
         for name in self.input_order:
             if name in cont_index:
                 data[name] = num[:, cont_index[name]]
@@ -118,22 +135,22 @@ class Recorder:
                 data[name] = pd.Series([r[j] for r in self._disc], dtype=object)
         for j, name in enumerate(self.signal_names):
             data[name] = num[:, n_cont + j]
-        n_lets = len(self._let_names)
-        padded = [r if len(r) == n_lets else r + [math.nan] * (n_lets - len(r)) for r in self._let_rows]
-        lets = _floats(padded).reshape(len(self.t), n_lets)
+        lets = np.array(self._lets, dtype=float).reshape(n, len(self._let_names))
         for j, name in enumerate(self._let_names):
             data[f"op.{name}"] = lets[:, j]
         return pd.DataFrame(data, columns=self.columns())
 
 
-def _floats(rows: list[list[Any]]):
-    """Rows of numbers (floats, ints, bools) as a float64 array; anything else becomes NaN."""
-    import numpy as np
+def _picker(names: Sequence[str]) -> Callable[[Mapping[str, Any]], tuple]:
+    """``mapping -> tuple of mapping[name] for names`` (itemgetter, always a tuple)."""
+    from operator import itemgetter
 
-    try:
-        return np.array(rows, dtype=float)
-    except (TypeError, ValueError):
-        return np.array([[_num(v) for v in r] for r in rows], dtype=float)
+    if not names:
+        return lambda mapping: ()
+    if len(names) == 1:
+        one = itemgetter(names[0])
+        return lambda mapping: (one(mapping),)
+    return itemgetter(*names)
 
 
 def _num(v: Any) -> float:
