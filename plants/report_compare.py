@@ -81,7 +81,7 @@ def draw_comparison(dfs: Mapping[str, Any], summaries: Mapping[str, Mapping[str,
         label = name + (f" ({dropped} points at high idle left out)" if dropped else "")
         ax.scatter(rpm, norm, s=4, alpha=0.35, color=c, label=label, linewidths=0)
         if len(rpm):
-            ax.plot([rpm.mean()], [norm.mean()], marker="X", ms=11, color=c, mec="k",
+            ax.plot([rpm.mean()], [norm.mean()], marker="X", ms=9, color=c, mec="k", ls="none",
                     label=f"{name}: mean {rpm.mean():.0f} rpm, {100 * norm.mean():.0f} %")
         lo, hi = min(lo, engine.low_idle_rpm), max(hi, engine.high_idle_rpm)
     ax.axhline(1.0, color="k", lw=0.8, ls="--")
@@ -91,7 +91,7 @@ def draw_comparison(dfs: Mapping[str, Any], summaries: Mapping[str, Mapping[str,
     ax.set_xlabel("engine speed [rpm]")
     ax.set_ylabel("engine torque / full-load torque [-]")
     ax.set_title("Engine load duty, same rules on each machine")
-    ax.legend(fontsize=7, loc="lower left", markerscale=2)
+    ax.legend(fontsize=7, loc="lower left", framealpha=0.9)
     ax.grid(alpha=0.3)
     fig.tight_layout()
     p = out / "load_duty_compare.png"

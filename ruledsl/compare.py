@@ -32,11 +32,13 @@ __all__ = ["KPI_ORDER", "compare", "comparison_markdown", "kpi_table", "machine_
 
 # KPIs shown first, in this order; any other numeric summary value follows.
 KPI_ORDER = (
-    "cycle_time_s", "fill_time_s", "payload_kg", "fill_factor", "fuel_g", "fuel_g_per_t",
+    "cycle_time_s", "fill_time_s", "payload_kg", "fill_factor", "fuel_g", "fuel_per_tonne_g",
     "energy_drivetrain_kJ", "energy_hydraulics_kJ", "mean_engine_speed_rpm",
 )
-# Summary values that describe the run rather than measure the machine.
-NOT_KPIS = ("seed", "rate_hz", "wall_time_s", "completed", "summary.wall_time_s", "n_figures")
+# Summary values that describe the run (or the computer) rather than measure the machine.
+NOT_KPIS = ("seed", "rate_hz", "completed", "cycles_requested", "rows", "real_time_factor",
+            "operability.dead_band")
+NOT_KPI_PREFIXES = ("wall_time", "summary.wall_time", "params.", "n_outputs", "n_figures", "n_artifacts")
 
 
 def machine_labels(refs: Sequence[str]) -> list[str]:
@@ -60,12 +62,12 @@ def kpi_table(summaries: Mapping[str, Mapping[str, Any] | None]) -> dict[str, di
         cols = summary_columns(s or {}, ())
         pay, fuel = cols.get("payload_kg"), cols.get("fuel_g")
         if isinstance(pay, (int, float)) and isinstance(fuel, (int, float)) and pay > 0:
-            cols["fuel_g_per_t"] = fuel / (pay / 1000.0)
+            cols.setdefault("fuel_per_tonne_g", fuel / (pay / 1000.0))  # the plant's own value wins
         flat[name] = cols
     keys: list[str] = []
     for cols in flat.values():
         for k, v in cols.items():
-            if (k not in keys and k not in NOT_KPIS and not k.startswith("params.")
+            if (k not in keys and k not in NOT_KPIS and not k.startswith(NOT_KPI_PREFIXES)
                     and isinstance(v, (int, float)) and not isinstance(v, bool)):
                 keys.append(k)
     ordered = [k for k in KPI_ORDER if k in keys] + [k for k in keys if k not in KPI_ORDER]
@@ -89,7 +91,9 @@ def _change(a: float | None, b: float | None) -> str:
 def _fmt(v: float | None) -> str:
     if v is None:
         return "-"
-    if v == 0 or 0.01 <= abs(v) < 1e6:
+    if v.is_integer() and abs(v) < 1e6:
+        return f"{v:.0f}"
+    if 0.01 <= abs(v) < 1e6:
         return f"{v:.4g}" if abs(v) < 10 else f"{v:.1f}"
     return f"{v:.3e}"
 
@@ -117,27 +121,41 @@ def comparison_markdown(summaries: Mapping[str, Mapping[str, Any] | None], refs:
 
 
 def draw_kpi_bars(summaries: Mapping[str, Mapping[str, Any] | None], out_dir: Path) -> Path:
-    """Each KPI of every machine as a percentage of the first machine's value."""
+    """The headline KPIs (:data:`KPI_ORDER`) of every other machine as a change against the first.
+
+    A plant whose summaries have fewer than three of them gets the first twelve KPIs instead.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     names = list(summaries)
-    table = {k: row for k, row in kpi_table(summaries).items() if row[names[0]] not in (None, 0.0)}
-    kpis = list(table)
-    fig, ax = plt.subplots(figsize=(max(6.0, 0.9 * len(kpis) + 2), 4.2))
-    width = 0.8 / max(1, len(names))
-    for i, name in enumerate(names):
-        vals = [100.0 * (table[k][name] / table[k][names[0]]) if table[k][name] is not None else 0.0
-                for k in kpis]
-        ax.bar([j + (i - (len(names) - 1) / 2) * width for j in range(len(kpis))], vals, width, label=name)
-    ax.axhline(100.0, color="k", lw=0.8)
-    ax.set_xticks(range(len(kpis)))
-    ax.set_xticklabels(kpis, rotation=35, ha="right", fontsize=8)
-    ax.set_ylabel(f"% of {names[0]}")
-    ax.set_title("KPIs relative to the first machine")
-    ax.legend(fontsize=8)
+    full = {k: row for k, row in kpi_table(summaries).items() if row[names[0]] not in (None, 0.0)}
+    kpis = [k for k in KPI_ORDER if k in full]
+    if len(kpis) < 3:
+        kpis = list(full)[:12]
+    others = names[1:]
+    fig, ax = plt.subplots(figsize=(7.0, 1.2 + 0.42 * len(kpis) * max(1, len(others))))
+    height = 0.8 / max(1, len(others))
+    for i, name in enumerate(others):
+        vals = [100.0 * (full[k][name] - full[k][names[0]]) / abs(full[k][names[0]])
+                if full[k][name] is not None else 0.0 for k in kpis]
+        ys = [j + (i - (len(others) - 1) / 2) * height for j in range(len(kpis))]
+        bars = ax.barh(ys, vals, height, label=name)
+        for bar, v in zip(bars, vals):
+            ax.annotate(f"{v:+.1f} %", (v, bar.get_y() + bar.get_height() / 2), xytext=(3 if v >= 0 else -3, 0),
+                        textcoords="offset points", va="center", ha="left" if v >= 0 else "right", fontsize=7)
+    ax.axvline(0.0, color="k", lw=0.8)
+    ax.set_yticks(range(len(kpis)))
+    ax.set_yticklabels(kpis, fontsize=8)
+    ax.invert_yaxis()
+    lo, hi = ax.get_xlim()
+    ax.set_xlim(lo - 0.15 * (hi - lo), hi + 0.15 * (hi - lo))  # room for the labels
+    ax.set_xlabel(f"change against {names[0]} [%]")
+    ax.set_title("KPIs, same rules on each machine")
+    ax.legend(fontsize=8, loc="lower right")
+    ax.grid(axis="x", alpha=0.3)
     fig.tight_layout()
     path = out_dir / "kpi_bars.png"
     fig.savefig(path, dpi=110)

@@ -97,8 +97,8 @@ def test_kpi_table_orders_kpis_adds_fuel_per_tonne_and_skips_run_facts():
               "operability": {"lift": {"dose": 2.0}}, "params": {"x": 1.0}},
         "B": {"seed": 1, "fuel_g": 120.0, "payload_kg": 4000.0, "cycle_time_s": 33.0, "completed": True},
     })
-    assert list(table) == ["cycle_time_s", "payload_kg", "fuel_g", "fuel_g_per_t", "operability.lift.dose"]
-    assert table["fuel_g_per_t"] == {"A": 20.0, "B": 30.0}
+    assert list(table) == ["cycle_time_s", "payload_kg", "fuel_g", "fuel_per_tonne_g", "operability.lift.dose"]
+    assert table["fuel_per_tonne_g"] == {"A": 20.0, "B": 30.0}
     assert table["operability.lift.dose"] == {"A": 2.0, "B": None}
     md = comparison_markdown({"A": {"completed": True, "fuel_g": 100.0}, "B": {"completed": True, "fuel_g": 0.0}},
                              {"A": "a", "B": "b"}, "r.rules")
