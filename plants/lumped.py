@@ -254,9 +254,12 @@ def derivatives(p: LumpedParams, x: list[float], u: tuple, want_aux: bool = Fals
     return dx, aux
 
 
-def imex_step(p: LumpedParams, x: list[float], u: tuple, h: float) -> list[float]:
-    """One linearly implicit Euler sub-step: (wheel speed, ground speed) implicit, the rest explicit."""
-    dx, aux = derivatives(p, x, u)
+def imex_step(p: LumpedParams, x: list[float], u: tuple, h: float, known=None) -> list[float]:
+    """One linearly implicit Euler sub-step: (wheel speed, ground speed) implicit, the rest explicit.
+
+    ``known`` may pass ``derivatives(p, x, u)`` when the caller already has it (same state, same inputs).
+    """
+    dx, aux = known if known is not None else derivatives(p, x, u)
     # (I - h A) d = h f  for the stiff pair
     m11 = 1.0 - h * aux.a11
     m12 = -h * aux.a12
@@ -304,6 +307,7 @@ class LumpedPlant:
         self.substep = float(substep)
         self.rtol = float(rtol)
         self._p: LumpedParams | None = None
+        self._last = None
         self._closed = False
         self._failed: str | None = None
 
@@ -335,6 +339,7 @@ class LumpedPlant:
         self._t = 0.0
         self._k = 0
         self._h: float | None = None
+        self._last = None
         return self._result("ok", None)
 
     def step(self, inputs: Mapping[str, float | str], h: float) -> StepResult:
@@ -360,8 +365,12 @@ class LumpedPlant:
             if self.integrator == "imex":
                 n = max(1, math.ceil(h / self.substep - 1e-9))
                 hs = h / n
+                # the observation of the last step evaluated the model at this state: reuse it when the
+                # inputs are the same (bit-for-bit the same arithmetic as evaluating again)
+                known = self._last if (self._last is not None and u == self._u) else None
                 for _ in range(n):
-                    x = imex_step(p, x, u, hs)
+                    x = imex_step(p, x, u, hs, known)
+                    known = None
             else:
                 x = self._radau(x, u, h)
         except (ArithmeticError, ValueError, IndexError) as exc:
@@ -372,7 +381,7 @@ class LumpedPlant:
         self._u = u
         sh.advance(h)
         self._advance_time(h)
-        if not all(math.isfinite(v) for v in x):
+        if not math.isfinite(sum(x)):  # any NaN or inf makes the sum non-finite
             return self._fail("the state is not finite (NaN or overflow)", 0.0)
         res = self._result("ok", None)
         if res.status == "failed":
@@ -428,7 +437,8 @@ class LumpedPlant:
     def _result(self, status: str, reason: str | None) -> StepResult:
         p = self._p
         x = self._x
-        _, a = derivatives(p, x, self._u, want_aux=True)
+        dx, a = derivatives(p, x, self._u, want_aux=True)
+        self._last = (dx, a)
         link = p.link
         we, _, _ww, v, _, tl, tt, vol, X, Y, psi, phi = x[:12]
         beta = a.beta
@@ -474,8 +484,6 @@ class LumpedPlant:
             "digging_force": a.f_x, "payload_mass": p.density * vol, "delivered_mass": x[16],
             "x": X, "y": Y,
         }
-        signals = {k: float(val) for k, val in signals.items()}
-        telemetry = {k: float(val) for k, val in telemetry.items()}
         info = {"fuel_kg": x[12], "energy_engine_J": x[13], "energy_drivetrain_J": x[14],
                 "energy_hydraulics_J": x[15], "spilled_kg": x[17], "front_axle_N": a.front,
                 "rear_axle_N": a.rear, "gear": self._shift.engaged}

@@ -12,7 +12,8 @@ For each machine (``medium`` and ``medium-weak-converter`` by default) it runs t
    cycle time, payload and fuel per cycle of the two runs are compared (target: within 1 %);
 3. optionally (``--substeps``) the IMEX result at other sub-step lengths, to show convergence.
 
-    python tests/benchmarks/bench_lumped.py [--repeat 5] [--machines medium,...] [--json out.json]
+    python tests/benchmarks/bench_lumped.py [--repeat 5] [--machines medium,...] [--substeps 0.02,0.005]
+                                            [--json tests/benchmarks/results/lumped.json]
 """
 
 from __future__ import annotations
@@ -54,7 +55,8 @@ def main() -> int:
     ap.add_argument("--machines", default="medium,medium-weak-converter")
     ap.add_argument("--rtol", type=float, default=1e-8)
     ap.add_argument("--substeps", default="", help="comma-separated extra IMEX sub-steps [s] to compare")
-    ap.add_argument("--json", default=None, help="write the results here")
+    ap.add_argument("--json", default=str(ROOT / "tests" / "benchmarks" / "results" / "lumped.json"),
+                    help="write the results here ('' for nowhere)")
     args = ap.parse_args()
     results = {}
     for machine in args.machines.split(","):
@@ -104,6 +106,7 @@ def main() -> int:
             print(f"   imex sub-step {sub} s: cycle {k['cycle_time_s']}, payload {k['payload_kg']}, fuel {k['fuel_g']}")
         print(f"   Radau reference took {r['radau_wall_s']:.1f} s wall")
     if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(results, indent=2) + "\n")
     return 0
 
