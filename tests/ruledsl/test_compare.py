@@ -102,7 +102,7 @@ def test_kpi_table_orders_kpis_adds_fuel_per_tonne_and_skips_run_facts():
     assert table["operability.lift.dose"] == {"A": 2.0, "B": None}
     md = comparison_markdown({"A": {"completed": True, "fuel_g": 100.0}, "B": {"completed": True, "fuel_g": 0.0}},
                              {"A": "a", "B": "b"}, "r.rules")
-    assert "| fuel_g | 100.0 | 0 | -100.0 % |" in md
+    assert "| fuel_g | 100 | 0 | -100.0 % |" in md
 
 
 # ------------------------------------------------------------------------------------------------
