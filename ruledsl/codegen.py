@@ -150,6 +150,7 @@ class Emitter:
         self.used: set[tuple[str, str]] = set()
         self._n = 0
         self.st = "S" if numpy else "st"
+        self.local_slots: dict[int, int] = {}  # numpy: global slot -> row of the S passed in
 
     # ----------------------------------------------------------------- helpers
     def tmp(self, stem: str = "t") -> str:
@@ -160,6 +161,14 @@ class Emitter:
         self.lines.append(line)
 
     def slot(self, i: int) -> str:
+        """The text of state slot ``i``.
+
+        The numpy dialect numbers the slots a function uses locally (0, 1, ... in order of first
+        use; see ``local_slots``): the batch hands each phase only the rows it touches, which
+        makes gathering a subset of operators cheap.
+        """
+        if self.np:
+            i = self.local_slots.setdefault(int(i), len(self.local_slots))
         return f"{self.st}[{int(i)!r}]"
 
     def name(self, n: str, span: Span | None = None) -> str:

@@ -111,6 +111,25 @@ class _Gen:
         self.statics: list[tuple[ast.Step, ast.Expr, ast.Expr]] = []
         self.rates: list[ast.Expr] = []
         self.read: set[str] = set()
+        self.phase_signals: list[tuple[str, ...]] = []
+        self.phase_slots: list[tuple[int, ...]] = []  # numpy: the state slots each phase uses
+
+    def _needed_lets(self, phase: ast.Phase, lets: list[ast.Let]) -> list[ast.Let]:
+        """``lets`` without those that nothing in the phase reads and that carry no state."""
+        roots: list = list(phase.transitions)
+        for ci in range(len(self.channels)):
+            base, contribs, overrides = self._plan(phase, ci)
+            roots += [a for a in [base, *contribs, *overrides] if a is not None]
+        needed = {n.name for r in roots for n in ast.walk(r) if isinstance(n, ast.Name)}
+        keep = []
+        for let in reversed(lets):  # dependency order: a let reads only earlier ones
+            nodes = list(ast.walk(let.value))
+            stateful = any(isinstance(n, ast.Latch) or (isinstance(n, ast.Call) and n.func in ("integral", "held"))
+                           for n in nodes)
+            if let.name in needed or stateful:
+                keep.append(let)
+                needed |= {n.name for n in nodes if isinstance(n, ast.Name)}
+        return keep[::-1]
 
     # ----------------------------------------------------------------- channel plans
     def _plan(self, phase: ast.Phase, ci: int):
@@ -157,6 +176,8 @@ class _Gen:
         lets = list(self.c.lets_in_order.get(None, self.rs.lets)) if self.c.lets_in_order else list(self.rs.lets)
         plets = self.c.lets_in_order.get(phase.name) if self.c.lets_in_order else None
         lets += list(plets if plets is not None else _phase_lets(phase))
+        if numpy:  # the batch records no named values: leave out the pure lets this phase never reads
+            lets = self._needed_lets(phase, lets)
         for let in lets:
             em.emit(f"v_{ident(let.name, let.span)} = {em.expr(let.value)}")
         if not numpy:
@@ -198,6 +219,9 @@ class _Gen:
             em.emit(f"return {{{', '.join(items)}}}, ({lt}{',' if lets else ''})")
         head = []
         self.read |= {name for kind, name in em.used if kind == "signal"}
+        self.phase_signals.append(tuple(sorted(name for kind, name in em.used if kind == "signal")))
+        if numpy:
+            self.phase_slots.append(tuple(em.local_slots))
         for kind, name in sorted(em.used):
             if kind == "signal":
                 head.append(f"s_{name} = g[{name!r}]")
@@ -261,7 +285,7 @@ class _Gen:
             em.emit(f"{v} = _min(_max({v}, {num(ch.low)}), {num(ch.high)})")
             for j, (_, _, s) in enumerate(ovs):
                 if s is not None:
-                    em.emit(f"S[{s!r}] = _where(_win == {j!r}, S[{s!r}], {v})")
+                    em.emit(f"{em.slot(s)} = _where(_win == {j!r}, {em.slot(s)}, {v})")
         else:
             for j, (c, x, _) in enumerate(ovs):
                 em.emit(f"{'if' if j == 0 else 'elif'} {c}:")
@@ -272,7 +296,7 @@ class _Gen:
             em.emit(f"elif {v} > {num(ch.high)}: {v} = {num(ch.high)}")
             for j, (_, _, s) in enumerate(ovs):
                 if s is not None:
-                    em.emit(f"if _win != {j!r}: st[{s!r}] = {v}")
+                    em.emit(f"if _win != {j!r}: {em.slot(s)} = {v}")
         if ci in self.need_prev and not numpy:
             # the batch stores these itself after all transitions (see BatchOperator.step): a
             # numpy phase also evaluates the operators that are leaving it this step
@@ -349,5 +373,7 @@ def compile_ruleset(checked: ast.CheckedRuleset, *, only_rule: tuple[str, str] |
         static_rates=tuple((r, params_in(r, gen.kinds)) for r in gen.rates if is_static(r, gen.kinds)),
         code_signals=frozenset(gen.read),
         prev_channels=tuple(sorted(gen.need_prev)),
+        phase_signals=tuple(np_gen.phase_signals),
+        phase_slots=tuple(np_gen.phase_slots),
         only_rule=only_rule,
     )

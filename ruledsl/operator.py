@@ -51,6 +51,8 @@ class CompiledRuleset:
     static_rates: tuple
     code_signals: frozenset = frozenset()
     prev_channels: tuple = ()  # channels whose last value a ramp may start from
+    phase_signals: tuple = ()  # per phase: the signals its numpy function reads
+    phase_slots: tuple = ()  # per phase: the state slots (rows) its numpy function reads and writes
     only_rule: tuple | None = None
     overrides: Mapping[str, float] = field(default_factory=dict)  # param defaults set by load(params=)
 
@@ -319,8 +321,9 @@ class BatchOperator:
         self._init = np.asarray(compiled.slot_init, dtype=float)
         self._nprev = len(compiled.inputs)
         self._initial = compiled.phases.index(compiled.initial)
-        self._read = sorted(compiled.code_signals)
         self._discrete = [c.discrete for c in compiled.inputs]
+        self._rows = [np.asarray(r, dtype=np.intp) for r in compiled.phase_slots]
+        self._array_params = [i for i, p in enumerate(P) if isinstance(p, np.ndarray)]
         self.reset()
 
     def reset(self) -> None:
@@ -341,25 +344,34 @@ class BatchOperator:
                 raise ConfigError(f"start_in needs {self.n} phase indices in 0..{len(self.compiled.phases) - 1}")
             self._phase[:] = idx
 
-    def _gather(self, signals: Mapping, P: list, idx: np.ndarray):
+    def _gather(self, k: int, signals: Mapping, P: list, idx: np.ndarray):
         g = {}
-        for name in self._read:
+        for name in self.compiled.phase_signals[k]:
             v = signals[name]
             g[name] = v[idx] if isinstance(v, np.ndarray) and v.ndim else v
-        return g, [p[idx] if isinstance(p, np.ndarray) else p for p in P]
+        if not self._array_params:
+            return g, P
+        P = list(P)
+        for i in self._array_params:
+            P[i] = P[i][idx]
+        return g, P
 
     def _run(self, k, signals, idx, t, dt, tip, trans, outs):
         """Run phase ``k`` for the operators ``idx`` (None: all); scatter outputs; return targets."""
         fn = self._fns[k]
+        rows = self._rows[k]
         if idx is None:
-            tg, chans = fn(signals, self._P, self._S, t, dt, tip, trans)
+            S = self._S[rows]
+            tg, chans = fn(signals, self._P, S, t, dt, tip, trans)
+            self._S[rows] = S
             for out, v in zip(outs, chans):
                 out[:] = v
             return tg
-        g, P = self._gather(signals, self._P, idx)
-        S = self._S[:, idx]
+        g, P = self._gather(k, signals, self._P, idx)
+        where = np.ix_(rows, idx)
+        S = self._S[where]
         tg, chans = fn(g, P, S, t, dt, tip if np.ndim(tip) == 0 else tip[idx], trans)
-        self._S[:, idx] = S
+        self._S[where] = S
         for out, v in zip(outs, chans):
             out[idx] = v
         return tg

@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import platform
 import statistics
 import sys
@@ -124,7 +125,7 @@ class HandFill:
         self.tc1 = _ramp(self.tc1, _step(s["wheel_slip"], sl, 1.0, sl + p["slip_band"], p["tc1_floor"]),
                          p["tc1_rate"] * dt)
         vt = p["vv_threshold"]
-        dev = abs(s["edge_bearing"] - s["pile_slope"])
+        dev = s["edge_bearing"] - s["pile_slope"]  # pushes only when the bucket climbs steeper than the face
         self.vv = _ramp(self.vv, _step(dev, vt, 0.0, vt + p["vv_band"], p["vv_gain"]), p["vv_rate"] * dt)
         throttle = min(max(self.thr * self.tc1 + self.vv, 0.0), 1.0)
         # steer back to straight
@@ -141,7 +142,7 @@ class HandFill:
                          p["tc2_rate"] * dt)
         lift = min(max(self.lift_b + self.tc2, -1.0), 1.0)
         # tilt: attitude control (added), exit triggers 1 and 2 (overrides, latched until tilted back)
-        excess = min(s["attack_angle"] - p["attack_target"], s["clearance_angle"] - p["clearance_target"])
+        excess = max(s["attack_angle"] - p["attack_target"], s["clearance_angle"] - p["clearance_target"])
         self.att = _ramp(self.att, _step(excess, 0.0, 0.0, p["attitude_band"], p["attitude_gain"]), lever)
         self.latch1 = bool(self.latch1 or s["bucket_to_slope"] > p["exit_bucket_to_slope"]) and not tilted
         self.latch2 = bool(self.latch2 or s["lift_angle"] > p["exit_lift_angle"]) and not tilted
@@ -167,8 +168,8 @@ N_FUZZY_RULES = 10
 def _fuzzy_inputs(s: dict[str, float], slip_int: float) -> dict[str, float]:
     return {
         "wheel_slip": s["wheel_slip"], "slip_integral": slip_int,
-        "deviation": abs(s["edge_bearing"] - s["pile_slope"]),
-        "attitude_excess": min(s["attack_angle"] - 0.1745, s["clearance_angle"] - 0.0873),
+        "deviation": min(max(s["edge_bearing"] - s["pile_slope"], 0.0), 0.8),
+        "attitude_excess": min(max(s["attack_angle"] - 0.1745, s["clearance_angle"] - 0.0873), 0.5),
         "bucket_to_slope": s["bucket_to_slope"], "lift_angle": s["lift_angle"],
     }
 
@@ -261,6 +262,9 @@ def simpful_controller():
 
 
 # ---------------------------------------------------------------------------- timing
+BEST: dict[int, float] = {}  # id(run_block) -> fastest block seen, per call (for the "min" column)
+
+
 def median_per_call(run_block, blocks: int, per_block: int) -> float:
     """Median over ``blocks`` of (block time / calls in the block), in microseconds."""
     times = []
@@ -268,6 +272,7 @@ def median_per_call(run_block, blocks: int, per_block: int) -> float:
         t0 = time.perf_counter()
         run_block()
         times.append((time.perf_counter() - t0) / per_block * 1e6)
+    BEST[id(run_block)] = min(times)
     return statistics.median(times)
 
 
@@ -308,8 +313,10 @@ def main(argv: list[str] | None = None) -> int:
     for _ in range(3):  # warm up
         run_compiled()
         run_hand()
-    results["compiled_scalar"] = {"us_per_step": median_per_call(run_compiled, reps, BLOCK)}
-    results["hand_written"] = {"us_per_step": median_per_call(run_hand, reps, BLOCK)}
+    results["compiled_scalar"] = {"us_per_step": median_per_call(run_compiled, reps, BLOCK),
+                                  "min_us_per_step": BEST[id(run_compiled)]}
+    results["hand_written"] = {"us_per_step": median_per_call(run_hand, reps, BLOCK),
+                               "min_us_per_step": BEST[id(run_hand)]}
 
     # (c) fuzzy controllers, same inputs (slip integral supplied from outside: they hold no state)
     fuzzy_in = []
@@ -353,7 +360,8 @@ def main(argv: list[str] | None = None) -> int:
         go = run_batch(start)
         go()
         us = median_per_call(go, max(5, reps // 10), len(arrays))
-        results[label] = {"us_per_step": us, "us_per_operator_step": us / n, "operators": n}
+        results[label] = {"us_per_step": us, "us_per_operator_step": us / n, "operators": n,
+                          "min_us_per_operator_step": BEST[id(go)] / n}
 
     base = results["hand_written"]["us_per_step"]
     for r in results.values():
@@ -363,6 +371,7 @@ def main(argv: list[str] | None = None) -> int:
     summary = {
         "ruleset": str(RULESET.relative_to(ROOT)), "phase": "fill", "block": BLOCK, "repetitions": reps,
         "hand_written_matches_compiled": same, "max_abs_difference": worst,
+        "load_average": os.getloadavg(), "cpus": os.cpu_count(),
         "python": platform.python_version(), "machine": platform.machine(), "numpy": np.__version__,
         "results": results,
         "targets": {
@@ -370,18 +379,22 @@ def main(argv: list[str] | None = None) -> int:
             "compiled_100x_faster_than_scikit_fuzzy": ("us_per_step" in results["scikit_fuzzy"]
                                                        and results["scikit_fuzzy"]["us_per_step"] >= 100 * comp),
             "batch_le_1us_per_operator_step": results["batch_fill"]["us_per_operator_step"] <= 1.0,
+            "batch_all_phases_le_1us_per_operator_step":
+                results["batch_all_phases"]["us_per_operator_step"] <= 1.0,
         },
     }
     print(f"operator step, median over blocks of calls ({summary['ruleset']}, phase fill, "
           f"Python {summary['python']})")
-    print(f"{'controller':<22}{'us/step':>12}{'x hand-written':>16}{'us/operator/step':>18}")
+    print(f"load average {summary['load_average'][0]:.1f} on {summary['cpus']} cpus")
+    print(f"{'controller':<22}{'us/step':>12}{'x hand-written':>16}{'us/operator/step':>18}{'(fastest block)':>17}")
     for name, r in results.items():
         if "error" in r:
             print(f"{name:<22}{'n/a: ' + r['error']:>12}")
             continue
         ratio = f"{r['ratio_to_hand_written']:.2f}" if "ratio_to_hand_written" in r else ""
         per_op = f"{r['us_per_operator_step']:.3f}" if "us_per_operator_step" in r else ""
-        print(f"{name:<22}{r['us_per_step']:>12.2f}{ratio:>16}{per_op:>18}")
+        best = r.get("min_us_per_operator_step", r.get("min_us_per_step"))
+        print(f"{name:<22}{r['us_per_step']:>12.2f}{ratio:>16}{per_op:>18}" + (f"{best:>17.3f}" if best else ""))
     print(f"hand-written == compiled on the trace: {same} (max |diff| {worst:.1e})")
     for k, v in summary["targets"].items():
         print(f"target {k}: {'met' if v else 'NOT met'}")
@@ -389,6 +402,9 @@ def main(argv: list[str] | None = None) -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(summary, indent=2) + "\n")
     print(f"wrote {out}")
+    if not same:
+        print("the hand-written function no longer matches the ruleset's fill phase: update HandFill", file=sys.stderr)
+        return 1
     return 0
 
 
