@@ -229,12 +229,12 @@ def _simulate(plant, op, machine, site, spec: RunSpec, progress) -> tuple[Record
                 break
             raw = op.step(t, obs)
             phase = op.phase
-            if phase != prev:
-                phase_entry_k = k
-                if phase == initial or getattr(op, "final", False):
+            if phase != prev or k == 0:  # whether a phase is final changes only with the phase
+                final = bool(getattr(op, "final", False))
+                if final or (phase == initial and phase != prev):
                     _close(cyc, k, n_rows)
                     done = sum(c.completed for c in st.cycles)
-                    if getattr(op, "final", False):
+                    if final:
                         st.stop = f"operator entered final phase {phase!r}"
                         break
                     if done >= spec.cycles:
@@ -242,11 +242,9 @@ def _simulate(plant, op, machine, site, spec: RunSpec, progress) -> tuple[Record
                         break
                     cyc = _Cycle(cyc.number + 1, k, n_rows)
                     st.cycles.append(cyc)
+                if phase != prev:
+                    phase_entry_k = k
                 prev = phase
-            elif getattr(op, "final", False):  # the initial phase itself is final
-                st.stop = f"operator entered final phase {phase!r}"
-                _close(cyc, k, n_rows)
-                break
             u = {}
             for name, lo, hi, neutral in cont:
                 v = raw.get(name, neutral)

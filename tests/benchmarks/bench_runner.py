@@ -8,8 +8,11 @@ Three measurements, medians of ``--repeat`` runs:
    cycle bookkeeping, building the DataFrame, KPIs, operability);
 3. *runner + files*: the same with ``--out`` (parquet, config and summary JSON, toy figures).
 
-The difference (2) - (1) per step is the runner's overhead; against a real plant (the lumped plant
-takes ~10 ms wall per simulated second, see docs/benchmarks.md) it should stay a few percent.
+4. *lumped*: the shipped ruleset on the lumped plant through ``run()`` without files, for scale:
+   the runner's overhead per step against the time of one real plant step.
+
+The difference (2) - (1) per step is the runner's overhead (it includes building the DataFrame,
+the toy KPIs of every cycle and the operability measures).
 
     python tests/benchmarks/bench_runner.py [--seconds 300] [--repeat 3] [--json out.json]
 """
@@ -56,6 +59,20 @@ def through_runner(seconds: float, rate: float, out: Path | None) -> tuple[float
     return time.perf_counter() - t0, s
 
 
+def lumped_step_us(repeat: int) -> float | None:
+    """Wall microseconds per operator step of the loop, shipped ruleset on the lumped plant."""
+    ruleset = ROOT / "rulesets" / "short_loading_cycle.rules"
+    try:
+        best = []
+        for _ in range(repeat):
+            s = run(RunSpec(ruleset=ruleset, plant="lumped", cycles=1, out=None))
+            best.append(s["wall_time_loop_s"] / s["rows"] * 1e6)
+        return statistics.median(best)
+    except Exception as exc:  # noqa: BLE001 - the benchmark still reports the toy numbers
+        print(f"(lumped plant not measured: {type(exc).__name__}: {exc})")
+        return None
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=300.0, help="simulated seconds per run")
@@ -67,22 +84,32 @@ def main() -> int:
     rows = []
     b = statistics.median(bare(args.seconds, args.rate) for _ in range(args.repeat))
     rows.append(("bare loop (toy plant + scripted operator)", b))
-    r = statistics.median(through_runner(args.seconds, args.rate, None)[0] for _ in range(args.repeat))
+    runs = [through_runner(args.seconds, args.rate, None) for _ in range(args.repeat)]
+    r = statistics.median(w for w, _ in runs)
+    loop = statistics.median(s["wall_time_loop_s"] for _, s in runs)
+    rows.append(("run(), its step loop only", loop))
     rows.append(("run(), no files", r))
     with tempfile.TemporaryDirectory() as d:
         f = statistics.median(through_runner(args.seconds, args.rate, Path(d) / f"r{i}")[0] for i in range(args.repeat))
     rows.append(("run(), parquet + json + toy figures", f))
+    lumped = lumped_step_us(args.repeat)
     print(f"{steps} operator steps ({args.seconds:g} s at {args.rate:g} Hz), median of {args.repeat}")
     print(f"{'what':44s} {'wall s':>8s} {'us/step':>8s}")
     for name, wall in rows:
         print(f"{name:44s} {wall:8.3f} {wall / steps * 1e6:8.1f}")
     overhead = (r - b) / steps * 1e6
-    print(f"runner overhead: {overhead:.1f} us per step ({overhead * args.rate / 1e4:.2f} % of real time)")
+    loop_overhead = (loop - b) / steps * 1e6
+    print(f"runner overhead: {overhead:.1f} us per step in all, {loop_overhead:.1f} us of it in the step loop")
+    if lumped is not None:
+        print(f"lumped plant + shipped ruleset: {lumped:.1f} us per step in run(); "
+              f"the runner's step-loop overhead is {100 * loop_overhead / lumped:.1f} % of it")
     if args.json:
         Path(args.json).write_text(json.dumps({
             "steps": steps, "rate_hz": args.rate, "repeat": args.repeat,
             "wall_s": {name: wall for name, wall in rows},
             "overhead_us_per_step": overhead,
+            "loop_overhead_us_per_step": loop_overhead,
+            "lumped_us_per_step": lumped,
         }, indent=2) + "\n")
     return 0
 
