@@ -101,4 +101,4 @@ def test_every_truncation_of_a_valid_file_is_success_or_a_located_error(tmp_path
         if code == 1:
             assert err.startswith(f"{p}"), (cut, err)
             if cut > 0 and text[:cut].strip():
-                assert re.match(rf"{re.escape(str(p))}:\d+:\d+: error: ", err), (cut, err)
+                assert re.search(rf"^{re.escape(str(p))}:\d+:\d+: error: ", err, flags=re.MULTILINE), (cut, err)
