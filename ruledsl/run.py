@@ -41,7 +41,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import PlantError, RuledslError, UsageError
+from .errors import PlantError, RuledslError, RunError, UsageError
 from .record import Recorder, write_json, write_parquet
 from .runsetup import load_configs, load_ruleset, resolve_params
 
@@ -143,6 +143,8 @@ def run(
     """
     wall0 = time.perf_counter()
     spec.validate()
+    if spec.out is not None:  # a bad --out must fail now, not after a long simulation
+        _make_dir(Path(spec.out))
     own = plant is None
     if own:
         from .plant import load_plant
@@ -458,15 +460,27 @@ def _write_data(df, summary: dict, spec: RunSpec, machine, site) -> None:
     if spec.out is None:
         return
     out = Path(spec.out)
-    out.mkdir(parents=True, exist_ok=True)
+    _make_dir(out)
     files: list[str] = []
-    if spec.keep_timeseries:
-        write_parquet(out / TIMESERIES, df)
-        files.append(TIMESERIES)
-    write_json(out / CONFIG, {"run": _spec_dict(spec), "machine": _dump(machine), "site": _dump(site)})
-    files += [CONFIG, SUMMARY]
-    summary["outputs"] = files
-    write_json(out / SUMMARY, summary)
+    try:
+        if spec.keep_timeseries:
+            write_parquet(out / TIMESERIES, df)
+            files.append(TIMESERIES)
+        write_json(out / CONFIG, {"run": _spec_dict(spec), "machine": _dump(machine), "site": _dump(site)})
+        files += [CONFIG, SUMMARY]
+        summary["outputs"] = files
+        write_json(out / SUMMARY, summary)
+    except OSError as exc:
+        raise RunError(f"cannot write the results into {str(out)!r}: {exc.strerror or exc}") from None
+
+
+def _make_dir(out: Path) -> None:
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise RunError(f"cannot create the output directory {str(out)!r}: {exc.strerror or exc}") from None
+    if not os.access(out, os.W_OK):
+        raise RunError(f"the output directory {str(out)!r} is not writable")
 
 
 def _write_extras(df, summary: dict, spec: RunSpec, pspec, plant, machine, site, *, skip_figures: bool) -> bool:

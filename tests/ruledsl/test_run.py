@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from ruledsl.errors import ConfigError, PlantError, UsageError
+from ruledsl.errors import ConfigError, PlantError, RunError, UsageError
 from ruledsl.record import atomic_write, write_json
 from ruledsl.run import RunInterrupted, RunSpec, run
 from tests.toyplant import FakeRuleset, ToyMachine, ToyPlant
@@ -315,3 +315,12 @@ def test_ctrl_c_while_drawing_keeps_data_and_says_so(tmp_path, monkeypatch):
     s = summary_file(tmp_path)
     assert s["figure_error"] == "interrupted" and s["completed"] is True
     assert len(frame(tmp_path)) == 75
+
+
+def test_unusable_out_dir_fails_before_simulating(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    plant = ToyPlant()
+    with pytest.raises(RunError, match="cannot create the output directory"):
+        run(RunSpec(ruleset="toy.rules", out=blocker / "sub"), plant=plant, compiled=FakeRuleset())
+    assert plant.resets == 0  # nothing was simulated
