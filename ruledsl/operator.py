@@ -15,7 +15,8 @@ fires enters its target; entering a phase resets every latch, timer, integral an
 contribution restarts at its neutral value, a ramped base or override at the channel's previous
 value) and the new phase is evaluated with ``time_in_phase = 0`` and ``dt = 0`` in the same step.
 At most one transition is taken per step.  ``transitions`` counts the transitions taken since
-``reset`` (the initial entry is not counted).
+``reset`` (the initial entry is not counted).  After ``reset`` the "previous value" of every
+channel is its neutral value (levers at rest), so a ramped base starts from there.
 """
 
 from __future__ import annotations
@@ -250,6 +251,8 @@ class Operator:
                 r = self._fns[r](signals, self._P, self._st, t, 0.0, 0.0, False)
         except KeyError as exc:
             raise _signal_error(exc) from None
+        except TypeError as exc:
+            raise RunError(f"operator step at t = {t!r} failed: {exc} (signal values must be numbers)") from None
         self._last = r
         return r[0]
 

@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import ruledsl
 from ruledsl.compile import compile_ruleset
 
 from .backend_util import SIGNALS, check_text, compile_text
@@ -134,3 +135,23 @@ def test_batch_accepts_scalars_for_signals_and_params(mixed):
     out = b.step(0.0, sig)
     assert all(len(v) == 4 for v in out.values())
     assert out["gear"].dtype.kind == "i" and b.choice_names("gear", out["gear"]) == ["F2"] * 4
+
+
+def test_batch_started_in_several_phases_equals_scalar_operators(mixed):
+    n = 6
+    start = np.arange(n) % len(mixed.phases)
+    batch = mixed.batch(n)
+    batch.start_in(start)
+    ops = []
+    for i in range(n):
+        op = mixed.operator()
+        op.start_in(mixed.phases[start[i]])
+        ops.append(op)
+    for k, sig in enumerate(traces(7, n, 40)):
+        got = batch.step(k * 0.02, sig)
+        for i, op in enumerate(ops):
+            want = op.step(k * 0.02, {name: float(v[i]) for name, v in sig.items()})
+            assert all(abs(got[c][i] - want[c]) <= 1e-12 for c in ("throttle", "brake", "steer", "lift", "tilt"))
+        assert batch.phase.tolist() == [op.phase_index for op in ops]
+    with pytest.raises(ruledsl.ConfigError):
+        batch.start_in(np.array([0, 9, 0, 0, 0, 0]))
