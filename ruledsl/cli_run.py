@@ -21,6 +21,18 @@ __all__ = ["ProgressBar", "default_ruleset", "parse_assignments", "register"]
 
 DEFAULT_RULESET = "short_loading_cycle.rules"
 MAX_ROWS = 10  # cycles shown in the result table (first and last halves beyond that)
+EPILOG = """\
+examples:
+  ruledsl run                                        shipped rules, lumped plant, machine 'medium'
+  ruledsl run --machine medium-weak-converter --cycles 3 --out runs/weak
+  ruledsl run --machine my_loader.toml               a file; it may say: extends = "medium"
+  ruledsl run --param slip_limit=0.2 --param slope_band=7deg
+  ruledsl run --set engine.inertia_kgm2=3 --set site.pile.slope_deg=34
+  ruledsl run --plant planar --animate
+
+A run that fails (operator stuck in a phase, NaN, solver failure, tipped machine) still writes its
+files with completed: false and the reason in summary.json, and exits 1; Ctrl-C exits 130.
+"""
 
 
 def register(subparsers) -> None:
@@ -29,6 +41,8 @@ def register(subparsers) -> None:
         help="run a ruleset against a plant and write time series, summary and figures",
         description="Co-simulate a ruleset's operator with a plant and write timeseries.parquet, "
         "summary.json and figures into --out.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("ruleset", nargs="?", default=None,
                    help=f"rule file (default: the shipped rulesets/{DEFAULT_RULESET})")
