@@ -217,14 +217,21 @@ def derivatives(p: LumpedParams, x: list[float], u: tuple, want_aux: bool = Fals
     in_pile = depth > 0.0
     fill = pile.fill_rate(depth, beta, u_e, vol)
     spill = pile.spill_rate(vol, beta, in_pile)
-    over = False
+    over = 0.0  # the share of the bucket's outflow that lands in the truck body
     if spill > 0.0 or want_aux:
         low = min(ey, hy - link.hinge_drop)
-        if low > p.truck_side:
+        if low > p.truck_side - 0.1:
             qx = X + cpsi * lx - p.truck_c[0]
             qy = Y + spsi * lx - p.truck_c[1]
-            over = (abs(qx * p.truck_n[0] + qy * p.truck_n[1]) <= p.truck_half_w
-                    and abs(qx * p.truck_t[0] + qy * p.truck_t[1]) <= p.truck_half_l)
+            # across the side: material pours from a lip ~0.3 m deep; along the body: the share of
+            # the bucket's width over it (the bucket's width lies along the heading's normal)
+            qn = abs(qx * p.truck_n[0] + qy * p.truck_n[1])
+            across = min(1.0, max(0.0, (p.truck_half_w - qn) / 0.3 + 0.5))
+            qt = qx * p.truck_t[0] + qy * p.truck_t[1]
+            half = 0.5 * pile.width * abs(cpsi * p.truck_n[0] + spsi * p.truck_n[1]) + 1e-9
+            along = max(0.0, min(qt + half, p.truck_half_l) - max(qt - half, -p.truck_half_l)) / (2.0 * half)
+            height = min(1.0, max(0.0, (low - p.truck_side) / 0.1 + 1.0))
+            over = across * along * height
     dphi = articulation_rate(steer, phi, p.phi_rate, p.phi_max, 2.0 * DEG)
     half = 0.5 * p.wheelbase
     dpsi = heading_rate(v, phi, dphi, half, half)
@@ -232,7 +239,7 @@ def derivatives(p: LumpedParams, x: list[float], u: tuple, want_aux: bool = Fals
     dm_out = p.density * spill
     dx = [
         dwe, dte, dww, dv, dwt, hs.lift_rate, hs.tilt_rate, fill - spill, v * cpsi, v * spsi, dpsi, dphi,
-        fuel, tau_e * we, tau_p * we, tau_h * we, dm_out if over else 0.0, 0.0 if over else dm_out,
+        fuel, tau_e * we, tau_p * we, tau_h * we, dm_out * over, dm_out * (1.0 - over),
     ]
     aux = _Aux()
     aux.a11 = (-R * k_s * ds_da * R - dtb) / j_w
@@ -472,7 +479,7 @@ class LumpedPlant:
             "lift_at_bottom": 1.0 if tl <= link.lift_min + STOP_TOL else 0.0,
             "bucket_height": a.hinge_y, "heading": psi, "articulation": phi,
             "distance_to_pile": d_pile, "distance_to_truck": d_truck,
-            "bucket_over_truck": 1.0 if a.over_truck else 0.0, "pile_bearing": pile_b, "truck_bearing": truck_b,
+            "bucket_over_truck": 1.0 if a.over_truck >= 0.5 else 0.0, "pile_bearing": pile_b, "truck_bearing": truck_b,
             "gear_engaged": 1.0 if self._shift.in_gear else 0.0,
         }
         hs = a.hyd

@@ -5,8 +5,10 @@ For each machine (``medium`` and ``medium-weak-converter`` by default) it runs t
 
 1. *speed*: the default plant (IMEX fixed sub-steps of 10 ms), ``--repeat`` times; it reports the
    median of ``simulated_time_s / wall_time_s`` of the summaries (the whole run: ruleset compile,
-   config, loop, KPIs; no files) and of the loop alone, plus one run writing ``--out`` files
-   (parquet, summary.json, figures) whose summary.json RTF is reported too;
+   config, loop, KPIs; no files), of the loop alone (``wall_time_loop_s``) and of the process's CPU
+   time for the whole run (one core's worth of work, insensitive to other jobs on a shared
+   machine), plus one run writing files (parquet, summary.json, figures) whose summary.json RTF is
+   reported too;
 2. *accuracy*: the same model, operator and inputs policy with ``integrator="radau"`` (scipy
    solve_ivp Radau restarted at every 20 ms communication step, rtol 1e-8, atol 1e-8 x state scale);
    cycle time, payload and fuel per cycle of the two runs are compared (target: within 1 %);
@@ -39,9 +41,9 @@ KEYS = ("cycle_time_s", "payload_kg", "fuel_g")
 def one(machine: str, plant: LumpedPlant, out: Path | None = None) -> tuple[dict, float]:
     spec = RunSpec(ruleset=str(RULES), plant="lumped", machine=machine, out=out, figures=out is not None,
                    keep_timeseries=out is not None)
-    t0 = time.perf_counter()
+    c0 = time.process_time()
     s = run(spec, plant=plant)
-    return s, time.perf_counter() - t0
+    return s, time.process_time() - c0
 
 
 def kpis(summary: dict) -> dict:
@@ -64,6 +66,7 @@ def main() -> int:
         s0 = runs[0][0]
         rtf_summary = statistics.median(s["simulated_time_s"] / s["wall_time_s"] for s, _ in runs)
         rtf_loop = statistics.median(s["simulated_time_s"] / s["wall_time_loop_s"] for s, _ in runs)
+        rtf_cpu = statistics.median(s["simulated_time_s"] / cpu for s, cpu in runs)
         with tempfile.TemporaryDirectory() as d:
             _sf, _ = one(machine, LumpedPlant(), Path(d) / "run")
             on_disk = json.loads((Path(d) / "run" / "summary.json").read_text())
@@ -79,6 +82,7 @@ def main() -> int:
             "simulated_time_s": s0["simulated_time_s"],
             "rtf_summary_median": rtf_summary,
             "rtf_loop_median": rtf_loop,
+            "rtf_cpu_median": rtf_cpu,
             "rtf_summary_json_with_files": on_disk["simulated_time_s"] / on_disk["wall_time_s"],
             "imex": fast,
             "radau": ref,
@@ -88,7 +92,7 @@ def main() -> int:
             "repeat": args.repeat,
         }
     print(f"lumped plant, {RULES.name}, one cycle, median of {args.repeat}; reference Radau rtol {args.rtol:g}")
-    print(f"{'machine':24s} {'sim s':>6s} {'RTF run':>8s} {'RTF loop':>9s} {'RTF files':>9s} "
+    print(f"{'machine':24s} {'sim s':>6s} {'RTF run':>8s} {'RTF loop':>9s} {'RTF cpu':>8s} {'RTF files':>9s} "
           f"{'cycle s':>8s} {'ref':>8s} {'payload kg':>10s} {'ref':>8s} {'fuel g':>7s} {'ref':>7s} {'max dev':>8s}")
     for m, r in results.items():
         f, ref = r["imex"], r["radau"]
@@ -99,6 +103,7 @@ def main() -> int:
             return format(x, fmt) if isinstance(x, (int, float)) else "-"
 
         print(f"{m:24s} {r['simulated_time_s']:6.1f} {r['rtf_summary_median']:8.0f} {r['rtf_loop_median']:9.0f} "
+              f"{r['rtf_cpu_median']:8.0f} "
               f"{r['rtf_summary_json_with_files']:9.0f} {num(f['cycle_time_s'], '8.2f')} {num(ref['cycle_time_s'], '8.2f')} "
               f"{num(f['payload_kg'], '10.0f')} {num(ref['payload_kg'], '8.0f')} {num(f['fuel_g'], '7.1f')} "
               f"{num(ref['fuel_g'], '7.1f')} {worst:>8s}")
