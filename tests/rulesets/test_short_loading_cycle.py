@@ -258,6 +258,69 @@ def test_all_rules_together_combine_as_the_language_says(ruleset):
     assert out["throttle"] == pytest.approx(0.6 * 0.4 + 0.3)
 
 
+# ---------------------------------------------------------------------------- steering
+# (phase, bearing signal, +1 forward / -1 reverse, signals that keep the phase's other rules quiet)
+STEERING = (
+    ("to_truck", "truck_bearing", +1, {"distance_to_truck": 6.0, "speed": 1.0, "bucket_tilted_back": 1.0}),
+    ("return_to_pile", "pile_bearing", +1, {"distance_to_pile": 10.0, "speed": 2.0}),
+    ("reverse_from_pile", "truck_bearing", -1, {"speed": -2.0, "bucket_tilted_back": 1.0}),
+    ("reverse_from_truck", "pile_bearing", -1, {"speed": -2.0, "distance_to_truck": 3.0}),
+)
+
+
+@pytest.mark.parametrize("phase, bearing, direction, extra", STEERING, ids=[s[0] for s in STEERING])
+def test_steering_follows_the_bearing_and_flips_its_sign_reversing(ruleset, phase, bearing, direction, extra):
+    """Driving forward, a target on the left (+ bearing) is steered to with + articulation rate;
+    reversing, the same target needs the opposite sign (a positive articulation turns the
+    heading clockwise when backing).  The command is monotone in the bearing, odd (a mirror
+    image gives the mirror command), 0 straight ahead, and saturates at full lock rate."""
+    bearings_deg = [-90, -60, -30, -10, -3, 0, 3, 10, 30, 60, 90]
+    got = []
+    for b in bearings_deg:
+        sig = dict(extra, **{bearing: b * DEG, "articulation": 0.0})
+        got.append(ruledsl.evaluate(ruleset, phase, sig, duration=0.5)["steer"])
+    signed = [direction * g for g in got]
+    assert nondecreasing(signed), (phase, got)
+    assert got[5] == pytest.approx(0.0, abs=1e-12)
+    for g, m in zip(got, reversed(got)):
+        assert g == pytest.approx(-m, abs=1e-9)
+    assert signed[-1] == pytest.approx(1.0) and signed[0] == pytest.approx(-1.0)
+    assert signed[6] > 0.0  # a small bearing already gets a small correction
+    # a machine already articulated towards the target does not keep winding on
+    sig = dict(extra, **{bearing: 0.0, "articulation": 10 * DEG})
+    assert ruledsl.evaluate(ruleset, phase, sig, duration=0.5)["steer"] == pytest.approx(-1.0)
+
+
+def test_the_dig_is_made_with_the_machine_straight(ruleset):
+    """Near the pile the approach ignores the bearing and steers the articulation to zero; in
+    the fill the articulation is held at zero too."""
+    for pile_bearing in (-20 * DEG, 0.0, 20 * DEG):
+        for art in (-10 * DEG, 10 * DEG):
+            sig = {"distance_to_pile": 1.0, "lift_at_bottom": 1.0, "pile_bearing": pile_bearing, "articulation": art}
+            steer = ruledsl.evaluate(ruleset, "approach", sig, duration=0.5)["steer"]
+            assert steer * art < 0.0 and abs(steer) == pytest.approx(1.0)
+            sig = dict(FILL_NEUTRAL, articulation=art, pile_bearing=pile_bearing)
+            steer = ruledsl.evaluate(ruleset, "fill", sig, duration=0.5, params=FILL_PARAMS)["steer"]
+            assert steer * art < 0.0
+
+
+def test_a_human_brakes_before_changing_direction(ruleset):
+    """At the end of each reverse leg the operator releases the throttle and brakes; the shift
+    (the next phase, with its forward gear) comes only once the machine stands."""
+    for phase, nxt, sig in (
+        ("reverse_from_pile", "to_truck", {"truck_bearing": 2 * DEG, "bucket_tilted_back": 1.0}),
+        ("reverse_from_truck", "return_to_pile", {"pile_bearing": 2 * DEG, "distance_to_truck": 5.0}),
+    ):
+        rolling = ruledsl.evaluate(ruleset, phase, dict(sig, speed=-5 * KMH), duration=0.5)
+        assert rolling["throttle"] == 0.0 and rolling["brake"] > 0.3 and rolling["gear"] == "R2"
+        assert rolling["next_phase"] is None
+        standing = ruledsl.evaluate(ruleset, phase, dict(sig, speed=0.0), duration=0.1)
+        assert standing["next_phase"] == nxt
+    # breaking out of the pile while still creeping forward: brake first, then reverse
+    creeping = ruledsl.evaluate(ruleset, "exit", {"edge_in_pile": 1.0, "speed": 2 * KMH}, duration=0.5)
+    assert creeping["throttle"] == 0.0 and creeping["brake"] > 0.3
+
+
 # ---------------------------------------------------------------------------- structure
 def _phases(ruleset) -> tuple[ast.Phase, ...]:
     return ruleset.ast.phases
