@@ -26,7 +26,7 @@ examples:
   ruledsl run                                        shipped rules, lumped plant, machine 'medium'
   ruledsl run --machine medium-weak-converter --cycles 3 --out runs/weak
   ruledsl run --machine my_loader.toml               a file; it may say: extends = "medium"
-  ruledsl run --param slip_limit=0.2 --param slope_band=7deg
+  ruledsl run --param slip_limit=0.08 --param bearing_band=25deg   a bare number: the written unit
   ruledsl run --set engine.inertia_kgm2=3 --set site.pile.slope_deg=34
   ruledsl run --plant planar --animate
 

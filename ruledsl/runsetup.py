@@ -112,7 +112,8 @@ def resolve_params(compiled: Any, given: Mapping[str, Any]) -> dict[str, float]:
         if name not in table:
             close = difflib.get_close_matches(name, list(table), n=1)
             hint = f" (did you mean {close[0]!r}?)" if close else ""
-            known = ", ".join(table) or "none"
+            names = list(table)
+            known = ", ".join(names[:12]) + (f", ... ({len(names)} in all)" if len(names) > 12 else "") if names else "none"
             raise ConfigError(f"--param {name}: the ruleset has no param {name!r}{hint}; its params: {known}")
         unit = table[name][1]
         if isinstance(value, bool):
