@@ -385,7 +385,9 @@ def _summarise(rec, st: _State, spec: RunSpec, pspec, compiled, machine, site, p
         "cycles_requested": spec.cycles,
         "cycles_completed": len(done),
     }
-    summary.update(_averages(done))
+    # a KPI function may name keys that are instants or labels, not amounts: no mean of those
+    skip = set(getattr(kpis, "not_averaged", ()) or ())
+    summary.update(_averages(done, skip))
     continuous = [i.name for i in pspec.inputs if i.choices is None]
     summary["operability"] = operability(df, continuous, 1.0 / rate) if len(df) else None
     summary["cycles"] = cycles
@@ -406,13 +408,13 @@ def _summarise(rec, st: _State, spec: RunSpec, pspec, compiled, machine, site, p
     return summary
 
 
-def _averages(done: list[dict]) -> dict[str, Any]:
+def _averages(done: list[dict], skip: set[str] = frozenset()) -> dict[str, Any]:
     """Means over completed cycles of every numeric per-cycle key, and of the phase durations."""
     out: dict[str, Any] = {}
     keys: list[str] = []
     for c in done:
         for key in c:
-            if key not in _NOT_AVERAGED and key not in keys:
+            if key not in _NOT_AVERAGED and key not in skip and key not in keys:
                 keys.append(key)
     for key in keys:
         vals = [c.get(key) for c in done]

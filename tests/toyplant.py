@@ -151,9 +151,13 @@ def toy_kpis(df_cycle, *, machine, site, rate):
         "distance_m": float(df_cycle["position"].iloc[-1] - df_cycle["position"].iloc[0]) if len(df_cycle) else None,
         "fuel_g": float(df_cycle["fuel_rate"].sum() * h * 1000.0),
         "rows": len(df_cycle),
+        "first_t_s": float(df_cycle["t"].iloc[0]) if len(df_cycle) else None,
         "cycle_numbers": sorted({int(c) for c in df_cycle["cycle"]}),
         "payload_kg": None,
     }
+
+
+toy_kpis.not_averaged = ("first_t_s",)  # an instant: the runner gives no top-level mean of it
 
 
 def toy_figures(df, summary, out_dir, *, machine, site):

@@ -96,6 +96,8 @@ def test_cycles_counting_and_phase_durations(tmp_path):
     # top level: mean of the plant's KPIs over the cycles
     assert s["fuel_g"] == pytest.approx(sum(c["fuel_g"] for c in s["cycles"]) / 3)
     assert s["payload_kg"] is None  # None in every cycle stays None, the key is kept
+    assert [c["first_t_s"] for c in s["cycles"]] == [0.0, 1.5, 3.0]
+    assert "first_t_s" not in s  # the KPI function said: no mean of this one
 
 
 def test_final_phase_ends_the_run(tmp_path):
