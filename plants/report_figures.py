@@ -42,6 +42,8 @@ SIZES: dict[str, tuple[float, float]] = {
 }
 ANGLE_MARK_PERIOD_S = 0.5  # the paper draws the cutting edge angle "each 0.5 seconds"
 ANGLE_MARK_LENGTH_M = 0.35  # drawn length of the bucket-bottom line at each mark
+SPEED_BIN_RPM = 50.0  # load-duty bins: a 30 s cycle at 50 Hz fills ~30 x 30 bins without speckle
+TORQUE_BIN = 0.05  # of the peak full-load torque
 LABEL_SPACING_M = 0.15  # angle values closer than this to the previous label are not written
 DIG_LEAD_S = 1.0  # shown before the edge enters the pile
 DIG_TAIL_S = 0.5  # shown after it leaves
@@ -93,13 +95,25 @@ def _cycle_starts(t: Any, cyc: Any) -> list[float]:
     return [float(t[i]) for i in idx if math.isfinite(t[i])]
 
 
-def _time_axes_decor(axes: Any, df: Any, t: Any, h: float) -> None:
-    """Phase bands and names on a stack of time axes, and dashed lines at the cycle starts."""
-    if "phase" in df.columns and len(df):
-        spans = fg.phase_spans(t, df["phase"].tolist(), h)
-        fg.shade_phases(axes, spans, label_ax=axes[0])
+def _phases(df: Any, t: Any, h: float) -> list[tuple[float, float, str]]:
+    if "phase" not in df.columns or not len(df):
+        return []
+    return fg.phase_spans(t, df["phase"].tolist(), h)
+
+
+def _decorate_time_figure(fig: Any, strip: Any, axes: Any, df: Any, t: Any, h: float) -> None:
+    """The phase strip above the time axes (bands, names where they fit, a legend of the colours
+    under the figure), dashed lines at the cycle starts, and each axis's legend outside on its right."""
+    spans = _phases(df, t, h)
+    colors = fg.phase_colors(spans)
+    fg.phase_strip(strip, spans, colors)
     starts = _cycle_starts(t, _cycles(df))
-    fg.mark_boundaries(axes, starts, label="cycle start" if starts else None)
+    fg.mark_boundaries([*axes, strip], starts, label="cycle start" if starts else None)
+    for ax in axes:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.005, 1.0), fontsize=8, borderaxespad=0.0)
+    fg.phase_legend(fig, colors)
+    if spans:
+        fg.label_phase_strip(fig, strip, spans)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -162,7 +176,7 @@ def _angle_marks(ax: Any, t: Any, ex: Any, ey: Any, ang: Any, t_in: float, h: fl
         ax.plot([ex[i], x1], [ey[i], y1], color="tab:blue", lw=1.4, zorder=4,
                 label="cutting-edge angle every 0.5 s" if marks == 0 else None)
         if last_label is None or math.hypot(x1 - last_label[0], y1 - last_label[1]) >= LABEL_SPACING_M:
-            ax.annotate(f"{math.degrees(ang[i]):.0f}°", (x1, y1), xytext=(-2, 3), textcoords="offset points",
+            ax.annotate(f"{round(math.degrees(ang[i]))}°", (x1, y1), xytext=(-2, 3), textcoords="offset points",
                         fontsize=7, color="tab:blue", ha="right", va="bottom", zorder=5)
             last_label = (x1, y1)  # a slow dig puts marks close together: label only those apart
         marks += 1
@@ -247,24 +261,21 @@ def _equal_scale(ax: Any, x_lo: float, x_hi: float, y_lo: float, y_hi: float) ->
 
 
 def _operator_inputs(df: Any, summary: dict, path: Path, *, h: float) -> Path:
-    fig, (top, bot) = fg.new_figure(*SIZES[path.name], nrows=2, sharex=True)
+    fig, (strip, top, bot) = fg.new_figure(*SIZES[path.name], nrows=3, sharex=True, height_ratios=[0.08, 1, 1])
     _suptitle(fig, "Operator input over the loading cycle", summary)
     t = column(df, "t")
     groups = ((top, ("throttle", "brake", "steer")), (bot, ("lift", "tilt")))
     for ax, names in groups:
         for name in names:  # inputs are held over each step: draw them as steps
             ax.plot(t, column(df, name), color=COLORS[name], lw=1.2, label=name, drawstyle="steps-post")
-    if len(df):
-        _time_axes_decor((top, bot), df, t, h)
-    for ax, names in groups:
         ax.set_ylim(-1.08, 1.08)
         ax.grid(True, lw=0.4, alpha=0.5)
-        ax.legend(loc="lower right", fontsize=8, ncols=len(names) + 1)
-    top.set_ylabel("pedals [0..1], steer [-1..1]\n(+ left)")
+    top.set_ylabel("pedals [0..1], steer [-1..1]\n(steer + left)")
     bot.set_ylabel("levers [-1..1]\n(+ raise / roll back)")
     bot.set_xlabel("time [s]")
     if len(df) == 0:
         _note(top, "no rows recorded")
+    _decorate_time_figure(fig, strip, (top, bot), df, t, h)
     return fg.save_figure(fig, path)
 
 
@@ -275,7 +286,7 @@ def _operator_inputs(df: Any, summary: dict, path: Path, *, h: float) -> Path:
 def _power_split(df: Any, summary: dict, path: Path, *, machine: Any, h: float) -> Path:
     import numpy as np
 
-    fig, ax = fg.new_figure(*SIZES[path.name])
+    fig, (strip, ax) = fg.new_figure(*SIZES[path.name], nrows=2, sharex=True, height_ratios=[0.08, 1])
     _suptitle(fig, "Engine power split between drive train and hydraulics", summary)
     t = column(df, "t")
     p_dt = column(df, "power_drivetrain") / 1e3
@@ -288,7 +299,7 @@ def _power_split(df: Any, summary: dict, path: Path, *, machine: Any, h: float) 
     def share(e: float) -> str:
         if not (math.isfinite(e) and math.isfinite(tot) and tot > 0):
             return ""
-        return f": {e:,.0f} kJ ({100 * e / tot:.0f} %)"
+        return f"\n{e:,.0f} kJ in the run, {100 * e / tot:.0f} %"
 
     # powers are sampled states (not held inputs): drawn as lines between the samples
     ax.fill_between(t, np.zeros_like(p_dt), p_dt, color="tab:blue", alpha=0.75, lw=0,
@@ -298,17 +309,15 @@ def _power_split(df: Any, summary: dict, path: Path, *, machine: Any, h: float) 
     rated = machine.engine.rated_power_W / 1e3
     ax.axhline(rated, color="0.3", lw=0.9, ls="--", label=f"rated {rated:.0f} kW")
     ax.axhline(0.0, color="0.5", lw=0.6)
-    if len(df):
-        _time_axes_decor((ax,), df, t, h)
     low = float(np.nanmin(p_dt)) - 5.0 if np.isfinite(p_dt).any() else -10.0
     high = float(np.nanmax(p_en)) * 1.08 if np.isfinite(p_en).any() else 0.0
     ax.set_ylim(min(-10.0, low), max(rated * 1.2, high))
     ax.set_xlabel("time [s]")
     ax.set_ylabel("power [kW]")
     ax.grid(True, lw=0.4, alpha=0.5)
-    ax.legend(loc="upper right", fontsize=8, ncols=3)
     if len(df) == 0:
         _note(ax, "no rows recorded")
+    _decorate_time_figure(fig, strip, (ax,), df, t, h)
     return fg.save_figure(fig, path)
 
 
@@ -330,8 +339,8 @@ def _load_duty(df: Any, summary: dict, path: Path, *, machine: Any, h: float) ->
     x_hi = max(e.high_idle_rpm + 100.0, float(np.max(rpm[ok])) + 20 if ok.any() else -math.inf)
     y_lo = min(-0.3, float(np.min(tq[ok])) - 0.05 if ok.any() else math.inf)
     y_hi = max(1.15, float(np.max(tq[ok])) + 0.05 if ok.any() else -math.inf)
-    x_edges = np.arange(math.floor(x_lo / 20) * 20, x_hi + 20, 20.0)
-    y_edges = np.arange(math.floor(y_lo / 0.025) * 0.025, y_hi + 0.025, 0.025)
+    x_edges = np.arange(math.floor(x_lo / SPEED_BIN_RPM) * SPEED_BIN_RPM, x_hi + SPEED_BIN_RPM, SPEED_BIN_RPM)
+    y_edges = np.arange(math.floor(y_lo / TORQUE_BIN) * TORQUE_BIN, y_hi + TORQUE_BIN, TORQUE_BIN)
     hist = fg.time_weighted_hist2d(rpm, tq, h, x_edges, y_edges)
     total = hist.sum()
     if total > 0:
@@ -339,7 +348,7 @@ def _load_duty(df: Any, summary: dict, path: Path, *, machine: Any, h: float) ->
         masked = np.ma.masked_less_equal(pct, 0.0)
         vmax = float(pct.max())
         vmin = min(vmax, max(vmax * 1e-3, 100.0 * h / total * 0.999))
-        mesh = ax.pcolormesh(x_edges, y_edges, masked.T, cmap="viridis", norm=LogNorm(vmin=vmin, vmax=vmax),
+        mesh = ax.pcolormesh(x_edges, y_edges, masked.T, cmap="YlOrRd", norm=LogNorm(vmin=vmin, vmax=vmax),
                              shading="flat", zorder=1)
         bar = fig.colorbar(mesh, ax=ax, label="share of time [%]", shrink=0.92, aspect=30, pad=0.015)
         bar.ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))

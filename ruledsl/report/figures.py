@@ -25,14 +25,18 @@ from typing import Any
 
 __all__ = [
     "DPI",
+    "PHASE_COLORS",
     "finite",
+    "label_phase_strip",
     "mark_boundaries",
     "new_figure",
+    "phase_colors",
+    "phase_legend",
     "phase_spans",
+    "phase_strip",
     "pyplot",
     "sample_period",
     "save_figure",
-    "shade_phases",
     "time_weighted_hist2d",
 ]
 
@@ -124,35 +128,63 @@ def phase_spans(t: Sequence[float], phase: Sequence[Any], h: float) -> list[tupl
     return spans
 
 
-def shade_phases(
-    axes: Sequence[Any],
-    spans: Sequence[tuple[float, float, str]],
-    *,
-    label_ax: Any | None = None,
-    min_label_fraction: float = 0.045,
-) -> None:
-    """Shade alternate phases lightly on every axis and name the wide ones above ``label_ax``.
+#: Light, distinct colours for phase bands (ColorBrewer Pastel1 + Set3), in order of first appearance.
+PHASE_COLORS = (
+    "#fbb4ae", "#b3cde3", "#ccebc5", "#decbe4", "#fed9a6", "#ffffcc", "#e5d8bd", "#fddaec",
+    "#8dd3c7", "#bebada", "#80b1d3", "#fdb462", "#b3de69", "#d9d9d9", "#bc80bd", "#ffed6f",
+)
 
-    A phase is named only when its span is at least ``min_label_fraction`` of the whole time axis,
-    so short phases don't pile their labels on each other.
-    """
-    if not spans:
-        return
-    total = spans[-1][1] - spans[0][0]
-    names = sorted({s[2] for s in spans})
-    shade = {n: ("0.93" if i % 2 == 0 else "0.97") for i, n in enumerate(names)}
-    for ax in axes:
-        for a, b, n in spans:
-            ax.axvspan(a, b, color=shade[n], lw=0, zorder=0)
-    if label_ax is None or total <= 0:
-        return
-    trans = label_ax.get_xaxis_transform()
+
+def phase_colors(spans: Sequence[tuple[float, float, str]]) -> dict[str, str]:
+    """A colour per phase name, in order of first appearance (cycling after 16 phases)."""
+    out: dict[str, str] = {}
+    for _, _, n in spans:
+        if n not in out:
+            out[n] = PHASE_COLORS[len(out) % len(PHASE_COLORS)]
+    return out
+
+
+def phase_strip(ax: Any, spans: Sequence[tuple[float, float, str]], colors: dict[str, str]) -> None:
+    """Draw the phases as coloured bands on a thin axis of their own (shared time axis)."""
     for a, b, n in spans:
-        if (b - a) >= min_label_fraction * total:
-            label_ax.text(
-                0.5 * (a + b), 1.01, n, transform=trans, ha="center", va="bottom",
-                fontsize=7, color="0.35", clip_on=False,
-            )
+        ax.axvspan(a, b, color=colors[n], lw=0)
+    ax.set_ylim(0, 1)
+    ax.set_yticks([])
+    ax.tick_params(axis="x", which="both", bottom=False, labelbottom=False)
+    ax.set_ylabel("phase", rotation=0, ha="right", va="center", fontsize=8)
+    for side in ("top", "right", "left"):
+        ax.spines[side].set_visible(False)
+
+
+def label_phase_strip(fig: Any, ax: Any, spans: Sequence[tuple[float, float, str]], *, fontsize: float = 7) -> int:
+    """Write each phase's name inside its band where it fits; return how many were written.
+
+    Measured with the renderer after a layout pass, so a name never spills over its neighbours;
+    the phase legend names the rest.
+    """
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    written = 0
+    for a, b, n in spans:
+        x0 = ax.transData.transform((a, 0.0))[0]
+        x1 = ax.transData.transform((b, 0.0))[0]
+        text = ax.text(0.5 * (a + b), 0.5, n, ha="center", va="center", fontsize=fontsize, clip_on=True)
+        if text.get_window_extent(renderer).width > (x1 - x0) - 4.0:  # 2 px clear on each side
+            text.remove()
+        else:
+            written += 1
+    return written
+
+
+def phase_legend(fig: Any, colors: dict[str, str], *, ncols: int = 8) -> Any:
+    """A legend of the phase colours under the figure (outside the axes, made room for by the layout)."""
+    from matplotlib.patches import Patch
+
+    handles = [Patch(facecolor=c, edgecolor="none", label=n) for n, c in colors.items()]
+    if not handles:
+        return None
+    return fig.legend(handles=handles, loc="outside lower center", ncols=min(ncols, len(handles)),
+                      fontsize=8, frameon=False, title="phases", title_fontsize=8)
 
 
 def mark_boundaries(axes: Sequence[Any], times: Sequence[float], *, label: str | None = None) -> None:
