@@ -57,6 +57,11 @@ class CompiledRuleset:
     only_rule: tuple | None = None
     overrides: Mapping[str, float] = field(default_factory=dict)  # param defaults set by load(params=)
 
+    def __reduce__(self):
+        """Pickle as the checked ruleset; the receiving process compiles it again (generated
+        functions do not pickle), so a compiled ruleset can be sent to sweep workers."""
+        return (_rebuild, (self.checked, self.only_rule, dict(self.overrides)))
+
     # ----------------------------------------------------------------- description
     @property
     def ast(self) -> ast.Ruleset:
@@ -192,6 +197,12 @@ class CompiledRuleset:
         return BatchOperator(self, n, P)
 
 
+def _rebuild(checked: ast.CheckedRuleset, only_rule: tuple | None, overrides: dict) -> CompiledRuleset:
+    from .compile import compile_ruleset
+
+    return replace(compile_ruleset(checked, only_rule=only_rule), overrides=overrides)
+
+
 def _signal_error(exc: KeyError) -> RunError:
     return RunError(f"signal {exc.args[0]!r} is missing from the signals given to the operator")
 
@@ -209,6 +220,15 @@ class Operator:
         self._initial = compiled.phases.index(compiled.initial)
         self._final = frozenset(compiled.phases.index(p) for p in compiled.final_phases)
         self.reset()
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        del state["_fns"]  # generated functions do not pickle; the compiled ruleset rebuilds them
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._fns = self.compiled.scalar_phases
 
     def reset(self) -> None:
         """Back to the initial phase with fresh state (levers at neutral)."""
@@ -243,7 +263,15 @@ class Operator:
 
     def step(self, t: float, signals: Mapping[str, float]) -> dict[str, float | str]:
         """Advance to time ``t`` with the sensed ``signals``; return every channel's value."""
-        dt = self._times(t)
+        tp = self._t_prev
+        if tp is None:
+            self._t_entry = t
+            dt = 0.0
+        else:
+            dt = t - tp
+            if not dt >= 0.0:
+                raise RunError(f"operator time went backwards: t = {t!r} after {tp!r}")
+        self._t_prev = t
         try:
             r = self._fns[self._ph](signals, self._P, self._st, t, dt, t - self._t_entry, True)
             if r.__class__ is int:
@@ -328,6 +356,15 @@ class BatchOperator:
         self._rows = [np.asarray(r, dtype=np.intp) for r in compiled.phase_slots]
         self._array_params = [i for i, p in enumerate(P) if isinstance(p, np.ndarray)]
         self.reset()
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        del state["_fns"]
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._fns = self.compiled.numpy_phases
 
     def reset(self) -> None:
         self._S = np.repeat(self._init[:, None], self.n, axis=1)

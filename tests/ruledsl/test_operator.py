@@ -237,3 +237,23 @@ def test_deterministic_for_the_same_inputs():
     """)
     trace = [signals(wheel_slip=(k % 17) / 40, edge_in_pile=k % 5 != 0) for k in range(200)]
     assert run(c.operator(), trace) == run(c.operator(), trace)
+
+
+def test_compiled_ruleset_and_operator_pickle():
+    import pickle
+
+    c = compile_text("""
+    param k = 0.4
+    phase a initial:
+        throttle = k ramp 1/s
+        -> b when edge_in_pile
+    phase b final:
+        brake = 1
+    """).with_params({"k": 0.7})
+    c2 = pickle.loads(pickle.dumps(c))
+    assert c2.params["k"] == (0.7, "") and c2.python_source == c.python_source
+    op = c.operator()
+    op.step(0.0, signals())
+    op.step(H, signals())
+    op2 = pickle.loads(pickle.dumps(op))
+    assert op2.step(2 * H, signals()) == op.step(2 * H, signals())
