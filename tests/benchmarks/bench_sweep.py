@@ -17,7 +17,7 @@ about the same):
 Reported: runs per minute, speed-up against ``plain``, the overhead of ``pool-1`` against ``plain``
 ((wall_pool1 - wall_plain) / wall_plain: start-up + scheduling + result handling with no
 parallelism to hide it), and the time the sweep's own process spent handling results (journal,
-table, progress) as a share of the run time.  Writes ``bench-results/bench_sweep.json``.
+table, progress) as a share of the run time.  Writes ``tests/benchmarks/results/bench_sweep.json``.
 """
 
 from __future__ import annotations
@@ -84,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workload", choices=("lumped", "toy"), default="lumped")
     ap.add_argument("--runs", type=int, default=8)
     ap.add_argument("--no-dask", action="store_true")
-    ap.add_argument("--json", default=str(ROOT / "bench-results" / "bench_sweep.json"))
+    ap.add_argument("--json", default=str(ROOT / "tests" / "benchmarks" / "results" / "bench_sweep.json"))
     args = ap.parse_args(argv)
 
     from ruledsl.executors import dask_executor, local_pool, plant_module
