@@ -270,7 +270,10 @@ class Emitter:
                     f"{td} = _where({tw} != 0.0, ({tx} - {ta}) / _where({tw} != 0.0, {tw}, 1.0), "
                     f"_where({tx} >= {ta}, 1.0, 0.0))"
                 )
-            self.emit(f"{tv} = _where({td} <= 0.0, {h0}, _where({td} >= 1.0, {h1}, {h0} + ({h1} - {h0}) * {poly}))")
+            # d below 0 is raised to 0, where the polynomial is exactly 0 and the sum exactly h0:
+            # one operation fewer than a second where, same values as the scalar branches
+            self.emit(f"{td} = _max({td}, 0.0)")
+            self.emit(f"{tv} = _where({td} >= 1.0, {h1}, {h0} + ({h1} - {h0}) * {poly})")
         else:
             if static:
                 self.emit(f"{td} = ({tx} - {ta}) / {tw}")
@@ -325,7 +328,8 @@ class Emitter:
         self.emit(f"{tl} = {self.expr(rate)} * dt")
         self.emit(f"{tdd} = {tx} - {tr}")
         if self.np:
-            self.emit(f"{tv} = _where({tdd} > {tl}, {tr} + {tl}, _where({tdd} < -{tl}, {tr} - {tl}, {tx}))")
+            # r + copysign(lim, e) is r + lim or r - lim exactly: the scalar branches in fewer operations
+            self.emit(f"{tv} = _where(_abs({tdd}) > {tl}, {tr} + _copysign({tl}, {tdd}), {tx})")
         else:
             self.emit(f"if {tdd} > {tl}: {tv} = {tr} + {tl}")
             self.emit(f"elif {tdd} < -{tl}: {tv} = {tr} - {tl}")

@@ -330,7 +330,7 @@ def _namespace(gen: _Gen, numpy: bool) -> dict:
                 "_INF": math.inf, "_div": _div}
     if numpy:
         ns.update(_where=np.where, _land=np.logical_and, _lor=np.logical_or, _lnot=np.logical_not,
-                  _abs=np.abs, _min=np.minimum, _max=np.maximum)
+                  _abs=np.abs, _min=np.minimum, _max=np.maximum, _copysign=np.copysign)
     for i, ch in enumerate(gen.channels):
         if ch.discrete:
             ns[f"_G{i}"] = tuple(ch.choices)
