@@ -215,3 +215,26 @@ def test_tipping_with_an_overload_out_of_the_pile():
     p._x[5] = 0.0
     r = p.step(_u(), H)
     assert r.status == "failed" and "tipped" in r.reason
+
+
+def test_imex_agrees_with_a_radau_integration_of_the_same_model():
+    """A time-scripted approach and dig (no signal-triggered events): fuel, fill and position agree."""
+    def script(k):
+        t = k * H
+        if t < 2.0:
+            return _u(throttle=0.7, gear="F1")
+        return _u(throttle=1.0, gear="F1", lift=0.5 if t > 3.0 else 0.0, tilt=1.0 if t > 4.0 else 0.0)
+
+    site = Site()
+    site.pile.toe_x_m = 6.0  # the pile 1.3 m ahead of the edge: digging after ~2 s
+    out = {}
+    for integ in ("imex", "radau"):
+        p = LumpedPlant(integrator=integ, rtol=1e-5)
+        r = p.reset(Machine(), site)
+        for k in range(225):
+            r = p.step(script(k), H)
+            assert r.status == "ok", r.reason
+        out[integ] = (r.info["fuel_kg"], r.telemetry["payload_mass"], r.telemetry["x"], r.info["energy_engine_J"])
+    assert out["imex"][1] > 2000  # it really dug
+    for a, b in zip(out["imex"], out["radau"]):
+        assert a == pytest.approx(b, rel=0.01)
