@@ -39,7 +39,7 @@ class PlanarPlant:
     by default); ``use_cache``: load and store settled piles (on by default).
     """
 
-    spec = wheel_loader_spec("planar", max_step=0.05, doc=DOC)
+    spec = wheel_loader_spec("planar", max_step=0.05, doc=DOC, kpis="plants.planar_report:cycle_kpis")
 
     def __init__(self, *, animate: bool = False, particles: int | None = None, dt: float = 1 / 240,
                  iterations: int = 10, sleep: bool = False, use_cache: bool = True,

@@ -130,13 +130,15 @@ class Loader:
         y_cg = float(m.chassis.cg_height_m) - R
         body_len, body_h = wb + 2.2, 1.6
         self.chassis = pymunk.Body(m_ch, m_ch * (body_len**2 + body_h**2) / 12)
+        self.chassis.center_of_gravity = (x_cg, y_cg)  # before the position: it moves the origin
         self.chassis.position = (xf, R)
-        self.chassis.center_of_gravity = (x_cg, y_cg)
         flt = pymunk.ShapeFilter(group=MACHINE_GROUP, categories=CAT_MACHINE,
                                  mask=CAT_GROUND | CAT_PILE | CAT_CARRIED)
         self.filter_pile = flt
         self.filter_haul = pymunk.ShapeFilter(group=MACHINE_GROUP, categories=CAT_MACHINE_HAUL,
                                               mask=CAT_GROUND | CAT_CARRIED)
+        self.box_vertices = [(-wb - 1.3, 0.2), (0.9, 0.2), (0.9, 1.5), (-wb + 0.3, 1.5), (-wb + 0.3, 2.4),
+                             (-wb - 0.9, 2.4), (-wb - 0.9, 1.5), (-wb - 1.3, 1.5)]
         box = pymunk.Poly(self.chassis, [(-wb - 1.3, 0.2), (0.9, 0.2), (0.9, 1.5), (-wb - 1.3, 1.5)], radius=0.02)
         box.friction = 0.5
         self.wheels = []
@@ -155,9 +157,11 @@ class Loader:
         arm_seg.friction = 0.6
         # --- bucket
         self.bucket = pymunk.Body(m_bucket, m_bucket * 0.45)
-        self.bucket.position = (px + self.arm_len * math.cos(a0), py + self.arm_len * math.sin(a0))
         self.bucket.center_of_gravity = (0.45 * self.bg.edge_x, 0.25 * (self.bg.wall_top[1] - self.bg.pin_height))
-        self.bucket.angle = self.coupling * a0  # tilt angle 0: bucket level with the arm down
+        # start with the bottom level on the ground (tilt = -coupling x lift); set the angle and the
+        # centre of gravity before the position: pymunk turns and shifts bodies about their CoG
+        self.bucket.angle = 0.0
+        self.bucket.position = (px + self.arm_len * math.cos(a0), py + self.arm_len * math.sin(a0))
         pts = self.bg.outline()
         bseg = [pymunk.Segment(self.bucket, pts[i], pts[i + 1], 0.03) for i in range(len(pts) - 1)]
         for s in bseg:

@@ -61,6 +61,9 @@ class Simulation:
         self.top = TopView(machine, x0=-ex0)
         self.geom = Geometry.of(site, self.toe0)
         self.drive = Powertrain(machine, self.loader.lift_min)
+        ld = self.loader
+        self.geometry = {"chassis": ld.box_vertices, "arm_half": ld.arm_len / 2, "bucket": ld.bg.outline(),
+                         "R": ld.R}
         self.t = 0.0
         self.k = 0
         self.haul = False
@@ -155,7 +158,13 @@ class Simulation:
         low = pile & (pos[:, 1] < 0.6)
         lp = surface_profile(pos[low], w.radius[low], x_lo, w.back_wall_x + 0.6, BIN)
         above = np.nonzero((lp > 0.2) & (np.roll(lp, -1) > 0.2))[0]
-        self.toe = x_lo + BIN * float(above[0]) if above.size else w.back_wall_x
+        if above.size:
+            x_first = x_lo + BIN * float(above[0])
+            self.toe = x_first  # provisional, for the slope fit that starts at the toe
+            # the face reaches 0.2 m that far in from its foot: extrapolate down the measured slope
+            self.toe = x_first - 0.2 / math.tan(max(self._slope_at(x_first), math.radians(10.0)))
+        else:
+            self.toe = w.back_wall_x
 
     def _height_at(self, x: float) -> float:
         i = math.floor((x - self.prof_x0) / BIN)
@@ -197,8 +206,8 @@ class Simulation:
             return 0.0
         imp = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, 2)
         bid = self.loader.bucket.id
-        part_a = np.isin(ids[:, 0].astype(np.int64), self.world._id_sorted)
-        part_b = np.isin(ids[:, 1].astype(np.int64), self.world._id_sorted)
+        part_a = self.world.is_particle(ids[:, 0])
+        part_b = self.world.is_particle(ids[:, 1])
         on_a = (ids[:, 0] == bid) & part_b  # only particle contacts: not the ground under the edge
         on_b = (ids[:, 1] == bid) & part_a
         # total_impulse is applied to body a with a minus sign in Chipmunk's convention for b
@@ -282,24 +291,23 @@ class Simulation:
             if out.any():
                 j = int(np.nonzero(out)[0][0])
                 return f"particle {j} left the world at ({px[j]:.2f}, {py[j]:.2f}) m without being dumped"
-        # jammed bucket: an actuator at its force cap, commanded but not moving, not at a stop
-        for name, lever, tq, cap, rate, ang, lo, hi, w_rel in (
-            ("lift", lift, self._lift_tq, self._caps[0], self._rates[0], ld.lift_angle, ld.lift_min, ld.lift_max,
-             ld.lift_rate),
-            ("tilt", tilt, self._tilt_tq, self._caps[1], self._rates[1], ld.tilt_angle, ld.tilt_min, ld.tilt_max,
-             ld.tilt_rate),
+        # jammed bucket: a lever held, the cylinder at relief pressure (it can push no harder) and
+        # the joint not moving, away from its end stops
+        d = self.drive
+        p_jam = 0.95 * (d.hyd.p_max - d.hyd.p_standby)
+        for name, lever, p_load, ang, lo, hi, w_rel in (
+            ("lift", lift, d.p_lift, ld.lift_angle, ld.lift_min, ld.lift_max, ld.lift_rate),
+            ("tilt", tilt, d.p_tilt, ld.tilt_angle, ld.tilt_min, ld.tilt_max, ld.tilt_rate),
         ):
             at_stop = (lever > 0 and ang >= hi - STOP_TOL) or (lever < 0 and ang <= lo + STOP_TOL)
-            blocked = (abs(lever) > 0.3 and cap > 0 and abs(tq) >= 0.97 * cap and not at_stop
-                       and abs(w_rel) < 0.1 * abs(rate))
+            blocked = abs(lever) > 0.3 and p_load >= p_jam and not at_stop and abs(w_rel) < 0.02
             self.jam[name] = self.jam[name] + h if blocked else 0.0
             if self.jam[name] >= self.jam_time:
-                p = self.machine.hydraulics.max_pressure_Pa / 1e6
-                return (f"bucket jammed: the {name} cylinder has been at relief pressure ({p:.0f} MPa) for "
-                        f"{self.jam[name]:.1f} s without moving (lever {lever:+.2f})")
+                return (f"bucket jammed: the {name} cylinder has been at relief pressure ({d.hyd.p_max / 1e6:.0f} "
+                        f"MPa) for {self.jam[name]:.1f} s without moving (lever {lever:+.2f})")
         moving = abs(self._speed()) > 0.05
         working = any(self.jam[n_] == 0.0 and abs(lv) > 0.3 for n_, lv in (("lift", lift), ("tilt", tilt)))
-        pushing = throttle > 0.5 and self.drive.engaged
+        pushing = throttle > 0.5 and self.drive.gear != "N" and self.drive.engaged
         self.stuck = self.stuck + h if (pushing and not moving and not working) else 0.0
         if self.stuck >= self.stuck_time:
             return (f"machine stuck: throttle {throttle:.2f} in gear {self.drive.gear} for {self.stuck:.1f} s "

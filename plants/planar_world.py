@@ -129,6 +129,14 @@ class World:
         self._vel[idx] = fl[hit, 2:4]
         return self._pos, self._vel
 
+    def is_particle(self, ids: np.ndarray) -> np.ndarray:
+        """Which body ids are particles (ids are handed out in order, so usually a range test)."""
+        ids = ids.astype(np.int64)
+        srt = self._id_sorted
+        if srt.size and srt[-1] - srt[0] == srt.size - 1:
+            return (ids >= srt[0]) & (ids <= srt[-1])
+        return np.isin(ids, srt)
+
     def set_lane(self, i: int, lane: int) -> None:
         self.lane[i] = lane
         self.shapes[i].filter = (F_PILE, F_CARRIED, F_SPILL)[lane]
