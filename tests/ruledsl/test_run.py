@@ -326,3 +326,10 @@ def test_unusable_out_dir_fails_before_simulating(tmp_path):
     with pytest.raises(RunError, match="cannot create the output directory"):
         run(RunSpec(ruleset="toy.rules", out=blocker / "sub"), plant=plant, compiled=FakeRuleset())
     assert plant.resets == 0  # nothing was simulated
+
+
+def test_toy_plant_honours_the_plant_interface():
+    from ruledsl.plant import check_plant
+
+    done = check_plant(ToyPlant)
+    assert any("bitwise determinism" in d for d in done)
