@@ -229,7 +229,7 @@ def _bucket_filling(df: Any, summary: dict, path: Path, *, machine: Any, site: A
     bot.set_ylabel("operator input [-]\n(+ raise / roll back)")
     bot.grid(True, lw=0.4, alpha=0.5)
     for _ in range(2):  # lay out, then widen x or y so 1 m is as long on both axes; inputs under the path
-        fig.canvas.draw()
+        fig.draw_without_rendering()
         _equal_scale(top, x_lo, x_hi, y_lo, y_hi)
     bot.set_xlim(top.get_xlim())
     return fg.save_figure(fig, path)

@@ -162,7 +162,7 @@ def label_phase_strip(fig: Any, ax: Any, spans: Sequence[tuple[float, float, str
     Measured with the renderer after a layout pass, so a name never spills over its neighbours;
     the phase legend names the rest.
     """
-    fig.canvas.draw()
+    fig.draw_without_rendering()
     renderer = fig.canvas.get_renderer()
     written = 0
     for a, b, n in spans:
