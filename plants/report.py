@@ -201,6 +201,10 @@ def cycle_kpis(df_cycle: Any, *, machine: Any, site: Any, rate: float) -> dict[s
     return {k: _none_if_nan(v) for k, v in out.items()}
 
 
+#: Instants, not quantities: the runner gives no run-level mean of these (``ruledsl.run``).
+cycle_kpis.not_averaged = ("fill_start_s", "fill_end_s")
+
+
 # ----------------------------------------------------------------------------------------------
 # Engine operating points (shared by the load-duty figure and the machine comparison)
 

@@ -318,3 +318,8 @@ def test_a_cycle_cut_out_of_a_longer_run_keeps_its_positions():
     assert out["fill_start_s"] == pytest.approx(4.0)
     assert out["fill_time_s"] == pytest.approx(1.0)
     assert out["payload_at_exit_kg"] == pytest.approx(2500.0)
+
+
+def test_instants_are_marked_not_to_be_averaged_over_cycles():
+    assert set(cycle_kpis.not_averaged) == {"fill_start_s", "fill_end_s"}
+    assert set(cycle_kpis.not_averaged) <= set(KPI_KEYS)
