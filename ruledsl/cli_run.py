@@ -192,6 +192,26 @@ def result_table(summary: dict) -> str:
     return "\n".join(lines)
 
 
+def _accepts(factory, name: str) -> bool:
+    import inspect
+
+    try:
+        params = inspect.signature(factory).parameters
+    except (TypeError, ValueError):
+        return True  # cannot tell: let the plant decide
+    return name in params or any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
+
+
+def _animate_option(plant: str) -> dict:
+    """``{"animate": True}`` for a plant that can animate; a note and nothing for one that cannot."""
+    from .plant import load_plant
+
+    if _accepts(load_plant(plant), "animate"):
+        return {"animate": True}
+    print(f"ruledsl run: plant {plant!r} makes no animation; --animate ignored", file=sys.stderr)
+    return {}
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from .run import RunInterrupted, RunSpec, run
 
@@ -210,7 +230,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         out=out,
         phase_time_limit=args.phase_limit,
         cycle_time_limit=args.time_limit,
-        plant_options={"animate": True} if args.animate else {},
+        plant_options=_animate_option(args.plant) if args.animate else {},
         figures=not args.no_figures,
     )
     bar = None if args.quiet else ProgressBar(sys.stderr)

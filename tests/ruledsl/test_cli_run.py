@@ -239,3 +239,15 @@ def test_ruledsl_run_with_no_options(tmp_path, monkeypatch, capsys):
     assert s.get("figures") or s.get("figure_error")
     out = capsys.readouterr().out
     assert ("completed:" in out) if s["completed"] else ("FAILED:" in out)
+
+
+def test_animate_goes_to_plants_that_can(toy_rules, tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["run", str(toy_rules), "--plant", TOY, "--out", str(out), "--animate", "--quiet"]) == 0
+    assert (out / "toy-artifact.txt").read_text() == "animate=True\n"
+
+
+def test_animate_is_ignored_with_a_note_by_plants_that_cannot(loader_rules, tmp_path, capsys):
+    rc = main(["run", str(loader_rules), "--out", str(tmp_path / "o"), "--animate", "--quiet", "--no-figures"])
+    assert rc == 0
+    assert "makes no animation; --animate ignored" in capsys.readouterr().err
