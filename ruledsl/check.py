@@ -62,6 +62,7 @@ class Checker:
         self.choices = {c: i.name for i in spec.inputs if i.discrete for c in (i.choices or ())}
         self.signals_read: set[str] = set()
         self.unsensed_read = False
+        self.phase_names = {p.name for p in ruleset.phases}
 
     # ---- reporting
     def report(self, severity: str, message: str, span: Span | None) -> None:
@@ -196,7 +197,8 @@ class Checker:
         for scope, lets in self.rs_let_groups().items():
             names = [let.name for let in lets]
             index = {n: i for i, n in enumerate(names)}
-            deps = {let.name: sorted({x.name for x in ast.walk(let.value) if isinstance(x, ast.Name)} & set(names),
+            members = set(names)
+            deps = {let.name: sorted({x.name for x in ast.walk(let.value) if isinstance(x, ast.Name)} & members,
                                      key=index.get) for let in lets}
             order, cyclic = _toposort(names, deps)
             for name in cyclic:
@@ -262,7 +264,7 @@ class Checker:
             return None
         if name in self.choices:
             return Ty("gear", None)
-        if name in {p.name for p in self.src.phases}:
+        if name in self.phase_names:
             self.error(f"'{name}' is a phase, not a value; only an example's expect compares phases "
                        f"(expect phase == {name})", span)
             return None
@@ -449,18 +451,26 @@ def _order(d: Diagnostic):
 
 def _toposort(names: list[str], deps: dict[str, list[str]]) -> tuple[list[str], list[str]]:
     """Kahn's algorithm, taking the earliest written ready let first; returns (order, cyclic)."""
-    pending = {n: set(deps[n]) for n in names}
+    import heapq
+
+    index = {n: i for i, n in enumerate(names)}
+    waiting = {n: len(set(deps[n])) for n in names}
+    users: dict[str, list[str]] = {n: [] for n in names}
+    for n in names:
+        for d in set(deps[n]):
+            users[d].append(n)
+    ready = [index[n] for n in names if waiting[n] == 0]
+    heapq.heapify(ready)
     order: list[str] = []
-    while True:
-        ready = [n for n in names if n in pending and not pending[n]]
-        if not ready:
-            break
-        n = ready[0]
+    while ready:
+        n = names[heapq.heappop(ready)]
         order.append(n)
-        del pending[n]
-        for rest in pending.values():
-            rest.discard(n)
-    return order, [n for n in names if n in pending]
+        for u in users[n]:
+            waiting[u] -= 1
+            if waiting[u] == 0:
+                heapq.heappush(ready, index[u])
+    done = set(order)
+    return order, [n for n in names if n not in done]
 
 
 def _cycle_through(start: str, deps: dict[str, list[str]]) -> list[str] | None:

@@ -65,7 +65,7 @@ def const_value(expr, params: dict, lets: dict | None = None, _seen: frozenset =
     if isinstance(expr, ast.Name):
         if expr.name in params:
             return params[expr.name]
-        if lets and expr.name in lets and expr.name not in _seen:
+        if lets and expr.name in lets and expr.name not in _seen and len(_seen) < 50:
             return const_value(lets[expr.name], params, lets, _seen | {expr.name})
         return None
     if isinstance(expr, ast.Unary) and expr.op == "-":

@@ -31,7 +31,7 @@ __all__ = ["MAX_BYTES", "MAX_DEPTH", "MAX_LINE", "build_parser", "get_parser", "
 GRAMMAR_PATH = Path(__file__).with_name("grammar.lark")
 MAX_DEPTH = 64  # nesting of expressions; deeper trees would overflow later recursive stages
 MAX_LINE = 10_000  # characters in one line
-MAX_BYTES = 5_000_000  # size of a rule file
+MAX_BYTES = 1_000_000  # size of a rule file (the shipped ruleset has 25 kB; lark takes ~10 s per MB)
 
 _NUMBER_PARTS = re.compile(r"((?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)\s*(.*)")
 
@@ -130,7 +130,7 @@ def parse_file(path) -> ast.Ruleset:
         if p.is_dir():
             raise DslSyntaxError("is a directory, not a rule file", where)
         size = p.stat().st_size
-        if size > MAX_BYTES:
+        if size > 16 * MAX_BYTES:  # too large even to look at; smaller ones get a located message
             raise DslSyntaxError(f"file too large ({size} bytes; a rule file may have at most {MAX_BYTES})", where)
         data = p.read_bytes()
     except FileNotFoundError:
@@ -214,6 +214,9 @@ def _precheck(text: str, lines: list[str], file: str) -> None:
             raise DslSyntaxError(
                 f"line too long ({len(ln)} characters; at most {MAX_LINE})", _span_at(file, lines, i, MAX_LINE + 1)
             )
+    if len(text) > MAX_BYTES:
+        raise DslSyntaxError(f"file too large ({len(text)} characters; a rule file may have at most {MAX_BYTES})",
+                             Span(file=file))
 
 
 def _dedent_span(file: str, lines: list[str]) -> Span:

@@ -102,3 +102,21 @@ def test_every_truncation_of_a_valid_file_is_success_or_a_located_error(tmp_path
             assert err.startswith(f"{p}"), (cut, err)
             if cut > 0 and text[:cut].strip():
                 assert re.search(rf"^{re.escape(str(p))}:\d+:\d+: error: ", err, flags=re.MULTILINE), (cut, err)
+
+
+def test_a_file_over_the_size_limit(tmp_path):
+    from ruledsl.syntax import MAX_BYTES
+
+    p = write_bytes(tmp_path, "huge.rules", b'ruleset "x"\n' + b"# padding\n" * (MAX_BYTES // 10 + 1))
+    assert_clean_error(p, None, None, "file too large")
+
+
+def test_many_lets_check_in_linear_time(tmp_path):
+    # a long chain of lets written in reverse dependency order: the checker must sort it without
+    # quadratic work or deep recursion (this took minutes before the sort was linear)
+    n = 3000
+    body = "".join(f"let a{i} = a{i + 1} + 1\n" for i in range(n)) + f"let a{n} = 1\n"
+    text = HEADER + body + "phase p initial:\n    throttle = step(wheel_slip, a0 -> 0, 1 -> 1)\n    -> p after 1 s\n"
+    p = write_bytes(tmp_path, "chain.rules", text.encode())
+    code, _out, err = run_cli("check", "--quiet", "--plant", PLANT, str(p))
+    assert code == 0 and err == ""
