@@ -4,8 +4,9 @@
   angle drawn every 0.5 s as a sloped line with its value, and the operator's throttle, lift and tilt
   below it over the same x axis;
 * ``operator_inputs.png`` (Figure 6): throttle, brake and steering above, lift and tilt below, over
-  the whole run, with the phases shaded and named;
-* ``power_split.png`` (Figure 7): drive-train and hydraulic power stacked, under the engine power;
+  the whole run, under a strip of the operator's phases;
+* ``power_split.png`` (Figure 7): drive-train and hydraulic power stacked, under the engine power
+  (the gap between them is the power that speeds up or slows down the engine's own inertia);
 * ``load_duty.png`` (Figure 8): the time-weighted engine operating points, torque normalised by the
   peak of the full-load curve, over engine speed, on the full-load curve.
 
@@ -309,7 +310,8 @@ def _power_split(df: Any, summary: dict, path: Path, *, machine: Any, h: float) 
     rated = machine.engine.rated_power_W / 1e3
     ax.axhline(rated, color="0.3", lw=0.9, ls="--", label=f"rated {rated:.0f} kW")
     ax.axhline(0.0, color="0.5", lw=0.6)
-    low = float(np.nanmin(p_dt)) - 5.0 if np.isfinite(p_dt).any() else -10.0
+    lows = np.concatenate([p_dt, p_dt + p_hy, p_en])
+    low = float(np.nanmin(lows)) - 5.0 if np.isfinite(lows).any() else -10.0
     high = float(np.nanmax(p_en)) * 1.08 if np.isfinite(p_en).any() else 0.0
     ax.set_ylim(min(-10.0, low), max(rated * 1.2, high))
     ax.set_xlabel("time [s]")

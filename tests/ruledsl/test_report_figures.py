@@ -79,3 +79,20 @@ def test_save_figure_keeps_the_old_file_when_saving_fails(tmp_path):
     assert target.read_bytes() == b"old"
     assert os.listdir(tmp_path) == ["f.png"]
     assert not fg.pyplot().fignum_exists(fig.number)
+
+
+def test_phase_colors_follow_first_appearance_and_repeat_for_the_same_phase():
+    spans = [(0, 1, "b"), (1, 2, "a"), (2, 3, "b")]
+    colors = fg.phase_colors(spans)
+    assert list(colors) == ["b", "a"]
+    assert colors["b"] == fg.PHASE_COLORS[0] and colors["a"] == fg.PHASE_COLORS[1]
+
+
+def test_phase_names_are_written_only_where_they_fit():
+    fig, (strip, ax) = fg.new_figure(6.0, 2.0, nrows=2, sharex=True, height_ratios=[0.15, 1])
+    ax.plot([0, 100], [0, 1])
+    spans = [(0.0, 60.0, "long enough"), (60.0, 60.5, "far too narrow for this name")]
+    fg.phase_strip(strip, spans, fg.phase_colors(spans))
+    assert fg.label_phase_strip(fig, strip, spans) == 1
+    assert [t.get_text() for t in strip.texts] == ["long enough"]
+    fg.pyplot().close(fig)
