@@ -15,6 +15,7 @@ from ruledsl.cli_run import ProgressBar, default_ruleset, parse_assignments, res
 from ruledsl.errors import ConfigError, UsageError
 from ruledsl.run import RunInterrupted
 from ruledsl.runsetup import split_sets
+from tests.toyplant import ToyPlant
 
 TOY = "tests.toyplant:ToyPlant"
 
@@ -247,7 +248,17 @@ def test_animate_goes_to_plants_that_can(toy_rules, tmp_path, capsys):
     assert (out / "toy-artifact.txt").read_text() == "animate=True\n"
 
 
-def test_animate_is_ignored_with_a_note_by_plants_that_cannot(loader_rules, tmp_path, capsys):
-    rc = main(["run", str(loader_rules), "--out", str(tmp_path / "o"), "--animate", "--quiet", "--no-figures"])
+class StillToy(ToyPlant):
+    """A plant whose factory takes no options at all."""
+
+    def __init__(self) -> None:
+        super().__init__()
+
+
+def test_animate_is_ignored_with_a_note_by_plants_that_cannot(toy_rules, tmp_path, capsys):
+    out = tmp_path / "o"
+    rc = main(["run", str(toy_rules), "--plant", "tests.ruledsl.test_cli_run:StillToy", "--out", str(out),
+               "--animate", "--quiet"])
     assert rc == 0
     assert "makes no animation; --animate ignored" in capsys.readouterr().err
+    assert (out / "toy-artifact.txt").read_text() == "animate=False\n"
