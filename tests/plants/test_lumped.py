@@ -238,3 +238,28 @@ def test_imex_agrees_with_a_radau_integration_of_the_same_model():
     assert out["imex"][1] > 2000  # it really dug
     for a, b in zip(out["imex"], out["radau"]):
         assert a == pytest.approx(b, rel=0.01)
+
+
+def test_a_steady_turn_follows_the_articulated_kinematics():
+    """Full articulation, then steady driving: path length over heading change = the hand radius."""
+    p = LumpedPlant()
+    p.reset(Machine(), Site())
+    for _ in range(100):  # 2 s of full left steer while pulling away: reaches the 38 deg stop
+        r = p.step(_u(throttle=0.5, gear="F1", steer=1.0), H)
+    phi = r.signals["articulation"]
+    assert phi == pytest.approx(38 * DEG, abs=1.5 * DEG)
+    psi0, s = r.signals["heading"], 0.0
+    for _ in range(250):
+        v0 = r.signals["speed"]
+        r = p.step(_u(throttle=0.5, gear="F1"), H)
+        s += 0.5 * (v0 + r.signals["speed"]) * H
+    half = 3.25 / 2
+    radius = (half * math.cos(phi) + half) / math.sin(phi)
+    assert s / (r.signals["heading"] - psi0) == pytest.approx(radius, rel=0.01)
+
+
+def test_a_machine_that_cannot_be_modelled_is_a_plant_error():
+    m = Machine()
+    m.engine.high_idle_rpm = 1700.0  # below the rated speed: no governor droop
+    with pytest.raises(PlantError, match="high idle"):
+        LumpedPlant().reset(m, Site())
