@@ -35,7 +35,8 @@ SENSED = [s.name for s in SIGNALS if s.sensed]
 TELEMETRY = [s.name for s in SIGNALS if not s.sensed]
 BIN = 0.1  # surface profile bin width, m
 LANE_OUT_DEG, LANE_OUT_Y = 12.0, 1.0  # leave the dig axis: heading or offset beyond these
-LANE_IN_DEG, LANE_IN_Y = 6.0, 0.5  # come back onto it: both within these
+LANE_IN_DEG = 40.0  # come back: driving forward at the pile, heading within this of the dig axis,
+LANE_IN_MIN, LANE_IN_MAX = 0.3, 4.0  # ... with the edge this far (m) from the toe
 V_BOUND = 15.0  # m/s: free fall from 5 m is 9.9 m/s, plus the machine's top speed in F1 (1.9 m/s)
 STOP_TOL = math.radians(1.5)
 
@@ -141,7 +142,8 @@ class Simulation:
         pos, vel = self.world.particle_state()
         self.pos, self.vel = pos, vel
         w = self.world
-        inb = self.loader.in_bucket(pos) & w.alive
+        lane = 1 if getattr(self, "haul", False) else 0
+        inb = self.loader.in_bucket(pos) & w.alive & (w.lane == lane)
         self.inb = inb
         # material riding on the machine (in or on the bucket, on the arm) is not the pile's surface
         pile = w.alive & (w.lane == 0) & ~self.loader.on_machine(pos)
@@ -221,26 +223,28 @@ class Simulation:
         psi = abs(math.degrees(self.top.psi))
         off = abs(self.top.y)
         ex = ld.edge()[0]
+        v = self._speed()
         if not self.haul:
-            if (psi > LANE_OUT_DEG or off > LANE_OUT_Y) and ex < self.toe - 0.3:
+            # reversing away from the pile and turned off the dig axis: onto the haul road
+            if v < -0.05 and (psi > LANE_OUT_DEG or off > LANE_OUT_Y) and ex < self.toe - 0.3:
                 self.haul = True
                 ld.set_lane(True)
                 for i in np.nonzero(self.inb & (w.lane == 0))[0]:
                     w.set_lane(int(i), 1)
+                self._read()
         else:
-            if psi < LANE_IN_DEG and off < LANE_IN_Y:
-                # back on the dig axis: put the side view where the top view says the machine is
-                dx = self.top.x - ld.chassis.position.x
+            d_pile = self.toe - self.top.point_ahead(self.edge_ahead)[0]
+            if v > 0.05 and psi < LANE_IN_DEG and LANE_IN_MIN < d_pile < LANE_IN_MAX:
+                # driving at the pile again: put the side view where the top view says the edge is
+                dx = (self.toe - d_pile) - ex
                 ld.translate(dx)
-                carried = np.nonzero(w.alive & (w.lane == 1))[0]
-                for i in carried:
+                for i in np.nonzero(w.alive & (w.lane == 1))[0]:
                     w.translate(int(i), dx)
                     w.set_lane(int(i), 0)
                 self.haul = False
                 ld.set_lane(False)
                 self._read()
                 return
-            # carried particles that fell out of the bucket: into the truck, or spilled
             # anything that leaves the bucket above the body lands in it (whatever the bucket's height)
             _, over = self.top.truck_relation(self.geom, self.edge_ahead)
             ey = ld.edge()[1]
