@@ -101,6 +101,15 @@ class Recorder:
         self._let_set.update(new)
         self._nan_lets = [math.nan] * len(self._let_names)
 
+    def _complete_rows(self) -> int:
+        """Rows present in every buffer: a Ctrl-C in the middle of :meth:`add` leaves a partial row."""
+        n = min(len(self.t), len(self.phase), len(self.cycle), len(self._num) // max(1, self.width))
+        if self._let_names:
+            n = min(n, len(self._lets) // len(self._let_names))
+        if self.discrete:
+            n = min(n, len(self._disc))
+        return n
+
     def columns(self) -> list[str]:
         return ["t", "phase", "cycle", *self.input_order, *self.signal_names, *(f"op.{n}" for n in self.lets)]
 
@@ -117,13 +126,14 @@ class Recorder:
         import numpy as np
         import pandas as pd
 
-        n = len(self.t)
+        n = self._complete_rows()
         n_cont = len(self.continuous)
-        num = np.array(self._num, dtype=float).reshape(n, self.width)
+        n_lets = len(self._let_names)
+        num = np.array(self._num[: n * self.width], dtype=float).reshape(n, self.width)
         data: dict[str, Any] = {
-            "t": np.array(self.t, dtype=float),
-            "phase": pd.Series(self.phase, dtype=object),
-            "cycle": np.array(self.cycle, dtype=np.int64),
+            "t": np.array(self.t[:n], dtype=float),
+            "phase": pd.Series(self.phase[:n], dtype=object),
+            "cycle": np.array(self.cycle[:n], dtype=np.int64),
         }
         cont_index = {name: j for j, name in enumerate(self.continuous)}
         disc_index = {name: j for j, name in enumerate(self.discrete)}
@@ -132,10 +142,10 @@ class Recorder:
                 data[name] = num[:, cont_index[name]]
             else:
                 j = disc_index[name]
-                data[name] = pd.Series([r[j] for r in self._disc], dtype=object)
+                data[name] = pd.Series([r[j] for r in self._disc[:n]], dtype=object)
         for j, name in enumerate(self.signal_names):
             data[name] = num[:, n_cont + j]
-        lets = np.array(self._lets, dtype=float).reshape(n, len(self._let_names))
+        lets = np.array(self._lets[: n * n_lets], dtype=float).reshape(n, n_lets)
         for j, name in enumerate(self._let_names):
             data[f"op.{name}"] = lets[:, j]
         return pd.DataFrame(data, columns=self.columns())

@@ -48,3 +48,12 @@ def test_missing_signal_is_nan_and_empty_frame_has_all_columns():
 
 def test_jsonable():
     assert jsonable({"a": (1, float("inf")), 2: np.bool_(True)}) == {"a": [1, None], "2": True}
+
+
+def test_a_partial_row_is_dropped():
+    r = Recorder(INPUTS, SIGNALS, ["a"])
+    u, obs = {"throttle": 0.0, "gear": "N"}, {"speed": 1.0, "fuel": 0.0}
+    r.add(0.0, "p", 1, u, obs, {"a": 1.0})
+    r._num.extend([0.5, 2.0])  # what a Ctrl-C between two buffer writes of add() leaves
+    df = r.frame()
+    assert len(df) == 1 and df["speed"].tolist() == [1.0]
