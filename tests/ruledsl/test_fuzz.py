@@ -121,3 +121,25 @@ def test_mutated_valid_file(text):
 
 def test_the_unmutated_file_is_ok():
     assert outcome(VALID) == "ok"
+
+
+CLI_SETTINGS = settings(derandomize=True, deadline=None, max_examples=60,
+                        suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+
+
+@CLI_SETTINGS
+@given(st.one_of(st.binary(max_size=200), mutated().map(str.encode)), st.sampled_from(["check", "compile", "test"]))
+def test_cli_on_random_files(data, command):
+    import tempfile
+    from pathlib import Path
+
+    from tests.ruledsl.lang_util import PLANT, run_cli
+
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "fuzz.rules"
+        path.write_bytes(data)
+        code, out, err = run_cli(command, "--plant", PLANT, str(path))
+    assert code in (0, 1), (code, out, err)
+    assert "Traceback" not in out + err
+    if code == 1 and command != "test":
+        assert str(path) in err
