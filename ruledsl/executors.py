@@ -231,18 +231,20 @@ def failed_result(task: RunTask, exc: BaseException, where: str) -> dict[str, An
 
 @dataclass
 class ExecutorHandle:
-    """An executor, how many runs it works on at once, and a name for messages."""
+    """An executor, how many runs it works on at once, and a name for messages.
+
+    ``restart`` (local pools only) replaces a pool that broke because a worker process died
+    (a segfault, the out-of-memory killer): the sweep then requeues the runs that were in flight.
+    A Dask cluster reschedules such runs by itself.
+    """
 
     executor: Any
     workers: int
     describe: str
-    _close: Callable[[], None] = field(default=lambda: None, repr=False)
+    restart: Callable[[], None] | None = field(default=None, repr=False)
 
     def submit(self, fn, *args):
         return self.executor.submit(fn, *args)
-
-    def close(self) -> None:
-        self._close()
 
 
 def _ignore_sigint() -> None:
@@ -286,24 +288,38 @@ def local_pool(workers: int | None = None, *, preload: tuple[str, ...] = ()):
     n = workers or os.cpu_count() or 1
     ctx = multiprocessing.get_context("forkserver")
     ctx.set_forkserver_preload([*PRELOAD, *preload])
-    pool = ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_ignore_sigint)
+
+    def new_pool() -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_ignore_sigint)
+
+    def stop(pool: ProcessPoolExecutor) -> None:
+        # Do not wait for runs in progress: they are not recorded and run again on resume.
+        # (The processes are the pool's own; ProcessPoolExecutor has no public way to stop them.)
+        procs = list((getattr(pool, "_processes", None) or {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for p in procs:
+            p.terminate()
+        for p in procs:
+            p.join(5)
+
+    handle = ExecutorHandle(new_pool(), n, f"local pool of {n} process{'es' if n != 1 else ''}")
+
+    def restart() -> None:
+        stop(handle.executor)
+        handle.executor = new_pool()
+
+    handle.restart = restart
     interrupted = False
     try:
-        yield ExecutorHandle(pool, n, f"local pool of {n} process{'es' if n != 1 else ''}")
+        yield handle
     except BaseException:
         interrupted = True
         raise
     finally:
         if interrupted:
-            # Do not wait for the runs in progress: they are not recorded and rerun on resume.
-            procs = list(getattr(pool, "_processes", {}).values())
-            pool.shutdown(wait=False, cancel_futures=True)
-            for p in procs:
-                p.terminate()
-            for p in procs:
-                p.join(5)
+            stop(handle.executor)
         else:
-            pool.shutdown(wait=True)
+            handle.executor.shutdown(wait=True)
 
 
 @contextmanager

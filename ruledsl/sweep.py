@@ -527,7 +527,7 @@ def run_sweep(plan: Plan, ruleset: str | os.PathLike, out_dir: str | os.PathLike
     ``progress(done, failed, total)`` is called after every run.  At most twice as many runs as
     workers are in flight, so Ctrl-C stops quickly; on any exit the table is written.
     """
-    from concurrent.futures import FIRST_COMPLETED, wait
+    from concurrent.futures import FIRST_COMPLETED, BrokenExecutor, wait
 
     from .executors import execute, failed_result
 
@@ -545,28 +545,56 @@ def run_sweep(plan: Plan, ruleset: str | os.PathLike, out_dir: str | os.PathLike
     failed_before = sum(1 for rid in done_ids if store.rows[rid]["status"] != "ok")
     if progress:
         progress(report.skipped, failed_before, report.total)
+    suspects: set[str] = set()  # in flight when a worker process died: rerun one at a time
+
+    def record(task, result) -> None:
+        t_handle = time.perf_counter()
+        suspects.discard(task.run_id)
+        _keep_summary(task, result)
+        store.add(_row(result, by_id[task.run_id], plan.axes))
+        report.ran += 1
+        if result["status"] != "ok":
+            report.failed += 1
+            report.failures.append((task.run_id, str(result.get("error"))))
+        if progress:
+            progress(report.skipped + report.ran, failed_before + report.failed, report.total)
+        report.handling_s += time.perf_counter() - t_handle
+
     try:
         while queue or inflight:
-            while queue and len(inflight) < limit:
+            broken = False
+            while queue and len(inflight) < (1 if suspects else limit):
                 task = queue.pop()
-                inflight[executor_handle.submit(execute, task)] = task
-            finished, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
-            for fut in finished:
-                t_handle = time.perf_counter()
-                task = inflight.pop(fut)
                 try:
-                    result = fut.result()
-                except Exception as exc:  # noqa: BLE001 - the worker died or its result was lost
-                    result = failed_result(task, exc, executor_handle.describe)
-                _keep_summary(task, result)
-                store.add(_row(result, by_id[task.run_id], plan.axes))
-                report.ran += 1
-                if result["status"] != "ok":
-                    report.failed += 1
-                    report.failures.append((task.run_id, str(result.get("error"))))
-                if progress:
-                    progress(report.skipped + report.ran, failed_before + report.failed, report.total)
-                report.handling_s += time.perf_counter() - t_handle
+                    inflight[executor_handle.submit(execute, task)] = task
+                except BrokenExecutor:
+                    queue.append(task)
+                    broken = True
+                    break
+            if not broken:
+                finished, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
+                for fut in finished:
+                    exc = None if fut.cancelled() else fut.exception()
+                    if isinstance(exc, BrokenExecutor) and executor_handle.restart is not None:
+                        broken = True  # this and the other runs in flight are dealt with below
+                        continue
+                    task = inflight.pop(fut)
+                    if exc is None:
+                        record(task, fut.result())
+                    else:  # the result was lost (a Dask worker gone for good, unpicklable data)
+                        record(task, failed_result(task, exc, executor_handle.describe))
+            if broken:
+                # A worker process died (segfault, out-of-memory kill).  Alone in flight, the run is
+                # the cause; otherwise every run in flight is a suspect and reruns on its own.
+                lost = list(inflight.values())
+                inflight.clear()
+                if len(lost) == 1 and lost[0].run_id in suspects:
+                    record(lost[0], failed_result(lost[0], RuntimeError("the worker process died while running it"),
+                                                  executor_handle.describe))
+                else:
+                    suspects.update(t.run_id for t in lost)
+                    queue.extend(reversed(lost))
+                executor_handle.restart()
     finally:
         for fut in inflight:
             fut.cancel()

@@ -17,6 +17,7 @@ Machine fields make a run misbehave on cue (for sweep failure tests, as ``set.ma
 from __future__ import annotations
 
 import math
+import os
 import time
 from pathlib import Path
 from typing import Any
@@ -36,6 +37,7 @@ class ToyMachine(BaseModel):
     mass_kg: float = Field(1000.0, gt=0)
     force_N: float = Field(2000.0, gt=0)
     raise_at_s: float | None = None
+    exit_at_s: float | None = None  # the process exits at once (a worker dying: segfault, OOM kill)
     fail_at_s: float | None = None
     slow_reset_s: float = Field(0.0, ge=0)
 
@@ -160,6 +162,8 @@ class ToyPlant:
         validate_inputs(self.spec, inputs)
         self._h = h
         t = (self._k + 1) * h
+        if self.m.exit_at_s is not None and t >= self.m.exit_at_s:
+            os._exit(3)
         if self.m.raise_at_s is not None and t >= self.m.raise_at_s:
             raise RuntimeError(f"the toy was told to raise at {self.m.raise_at_s} s")
         x, v, _ = self._state

@@ -350,3 +350,18 @@ def test_the_sweep_command_runs_resumes_and_reports_plan_errors(tmp_path, capsys
     assert main(args) == 1
     assert f"{plan}: error: field 'grid.prm.push': unknown axis" in capsys.readouterr().err
     assert main([*args, "--workers", "0"]) == 2
+
+
+def test_a_run_that_kills_its_worker_fails_alone_and_the_others_finish(tmp_path):
+    # four runs make their worker process exit on the spot; the pool is rebuilt, the runs that were
+    # in flight with them rerun one at a time, and only the culprits are recorded as failed
+    body = ('[grid]\n"set.machine.exit_at_s" = [0.2, 100.0, 0.3]\n"param.push" = [0.5, 1.0]\n'
+            '"set.site.goal_m" = [1.0]\n')
+    _, rep = sweep(tmp_path, body)
+    df = pd.read_parquet(tmp_path / "out" / "results.parquet")
+    assert (rep.ran, rep.failed) == (6, 4)  # exit_at_s 0.2 and 0.3, each with both pushes
+    for row in df.to_dict("records"):
+        if row["set.machine.exit_at_s"] < 1:
+            assert row["status"] == "failed" and "the worker process died while running it" in row["error"]
+        else:
+            assert row["status"] == "ok"
