@@ -30,6 +30,7 @@ operability measures of :mod:`ruledsl.report.operability`, and the bookkeeping o
 from __future__ import annotations
 
 import math
+import numbers
 import os
 import signal
 import threading
@@ -84,14 +85,15 @@ class RunSpec:
 
     def validate(self) -> None:
         """Raise UsageError for settings no run can have (checked before anything is built)."""
-        if isinstance(self.cycles, bool) or not isinstance(self.cycles, int) or self.cycles < 1:
+        if isinstance(self.cycles, bool) or not isinstance(self.cycles, numbers.Integral) or self.cycles < 1:
             raise UsageError(f"cycles must be a whole number >= 1, got {self.cycles!r}")
         for name in ("rate", "phase_time_limit", "cycle_time_limit"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+            if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v) or v <= 0:
                 raise UsageError(f"{name.replace('_', ' ')} must be a finite number > 0, got {v!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
+        if isinstance(self.seed, bool) or not isinstance(self.seed, numbers.Integral):
             raise UsageError(f"seed must be a whole number, got {self.seed!r}")
+        self.cycles, self.seed = int(self.cycles), int(self.seed)  # numpy integers from a sweep plan
 
 
 class RunInterrupted(KeyboardInterrupt):
