@@ -324,6 +324,11 @@ class Checker:
             if unify(t.dim, need) is None:
                 what = "a factor ('*=')" if a.op == "*=" else f"'{a.target}'"
                 self.error(f"{what} must be {format_dim(need)}, but this is {format_dim(t.dim)}", a.value.span)
+            elif a.op == "=":
+                v = const_value(a.value, self.param_values, self.const_lets)
+                if v is not None and not (inp.low <= v <= inp.high):
+                    self.warning(f"'{a.target}' = {v:g} is outside its range {inp.low:g}..{inp.high:g} and is "
+                                 "clamped", a.value.span)
         if a.ramp is not None:
             self.check_ramp(a.ramp, typer)
 

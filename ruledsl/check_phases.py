@@ -182,8 +182,15 @@ def check_givens(c, ex: ast.Example) -> None:
             continue
         if unify(t.dim, want) is None:
             c.error(f"'{name}' is {format_dim(want)}, but the given value is {format_dim(t.dim)}", value.span)
-        elif const_value(value, c.param_values, c.const_lets) is None:
+            continue
+        v = const_value(value, c.param_values, c.const_lets)
+        if v is None:
             c.error(f"the given value of '{name}' must be a constant (a number with an optional unit)", value.span)
+        elif name in c.signals and not (c.signals[name].low <= v <= c.signals[name].high):
+            sig = c.signals[name]
+            unit = f" {sig.unit}" if sig.unit not in ("", "1") else ""
+            c.warning(f"given {name} = {v:g}{unit} is outside the signal's range {sig.low:g}..{sig.high:g}{unit}; "
+                      "the plant never reports it", value.span)
 
 
 def check_expect(c, e, typer, phases: dict) -> None:

@@ -401,3 +401,18 @@ def test_checking_is_deterministic():
 def test_angle_literal_in_a_param_is_si():
     c = check_text("param band = 5 deg\n" + phase("throttle = step(lift_angle, band -> 0, 2*band -> 1)"))
     assert c.symbols["band"].node.value.value == pytest.approx(5 * math.pi / 180)
+
+
+def test_constant_channel_values_outside_the_range_warn():
+    ws = warnings(phase("throttle = 1.5", "brake = 0.5 while speed > 1", "steer = -2 while speed > 2",
+                        "tilt = 1", "lift += 3"))
+    assert ws == ["'throttle' = 1.5 is outside its range 0..1 and is clamped",
+                  "'steer' = -2 is outside its range -1..1 and is clamped"]
+
+
+def test_given_values_outside_a_signals_range_warn():
+    ws = warnings(ex('example "e" in a:\n    given wheel_slip = 2, speed = 10 km/h, pile_slope = 100 deg\n'
+                     '    expect throttle < 1\n'))
+    assert ws == ["given wheel_slip = 2 is outside the signal's range 0..1; the plant never reports it",
+                  ("given pile_slope = 1.74533 rad is outside the signal's range 0..1.5708 rad; "
+                  "the plant never reports it")]
