@@ -126,6 +126,7 @@ class _State:
     interrupted: bool = False
     cycles: list[_Cycle] = field(default_factory=list)
     loop_wall_s: float = 0.0
+    setup_wall_s: float = 0.0
 
 
 def run(
@@ -163,7 +164,9 @@ def run(
             compiled = load_ruleset(spec.ruleset, pspec)
         params = resolve_params(compiled, spec.params)
         op = compiled.operator(params)
+        setup_s = time.perf_counter() - wall0
         rec, state = _simulate(plant, op, machine, site, spec, progress)
+        state.setup_wall_s = setup_s
         with _deferred_interrupt() as interrupted:  # Ctrl-C now waits until the data is on disk
             summary = _summarise(rec, state, spec, pspec, compiled, machine, site, params, wall0)
             df = summary.pop("_frame")
@@ -398,6 +401,7 @@ def _summarise(rec, st: _State, spec: RunSpec, pspec, compiled, machine, site, p
     sim = sum(sum(c.counts.values()) for c in st.cycles) / rate
     summary["simulated_time_s"] = sim
     summary["wall_time_s"] = time.perf_counter() - wall0
+    summary["wall_time_setup_s"] = st.setup_wall_s  # plant, configs, ruleset, params
     summary["wall_time_loop_s"] = st.loop_wall_s
     summary["real_time_factor"] = sim / st.loop_wall_s if st.loop_wall_s > 0 else None
     summary["rows"] = len(df)
