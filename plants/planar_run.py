@@ -56,11 +56,10 @@ class Simulation:
         self.world = world
         self.toe0 = float(pp.toe_x)
         # the machine starts with its cutting edge at the site's start (world x = 0)
+        # the machine starts with its front axle at the origin (the vertex of the V), as the lumped one
         self.loader = Loader(world.space, machine, site, front_axle_x=0.0)
-        ex0 = self.loader.edge()[0]
-        self.loader.translate(-ex0)
-        self.top = TopView(machine, x0=-ex0)
-        self.geom = Geometry.of(site, self.toe0)
+        self.top = TopView(machine)
+        self.geom = Geometry.of(site)
         self.drive = Powertrain(machine, self.loader.lift_min)
         ld = self.loader
         self.geometry = {"chassis": ld.box_vertices, "arm_half": ld.arm_len / 2, "bucket": ld.bg.outline(),
@@ -233,7 +232,7 @@ class Simulation:
                     w.set_lane(int(i), 1)
                 self._read()
         else:
-            d_pile = self.toe - self.top.point_ahead(self.edge_ahead)[0]
+            d_pile = self.top.distance_to_pile(self.toe, self.edge_ahead)
             if v > 0.05 and psi < LANE_IN_DEG and LANE_IN_MIN < d_pile < LANE_IN_MAX:
                 # driving at the pile again: put the side view where the top view says the edge is
                 dx = (self.toe - d_pile) - ex
@@ -246,7 +245,7 @@ class Simulation:
                 self._read()
                 return
             # anything that leaves the bucket above the body lands in it (whatever the bucket's height)
-            _, over = self.top.truck_relation(self.geom, self.edge_ahead)
+            over = self._load_over_truck()
             ey = ld.edge()[1]
             b = ld.bucket
             floor = min(ey, b.position.y - ld.bg.pin_height)
@@ -264,6 +263,14 @@ class Simulation:
     def edge_ahead(self) -> float:
         """How far the cutting edge is ahead of the front axle in the side view (top view uses it)."""
         return self.loader.edge()[0] - self.loader.chassis.position.x
+
+    def _load_over_truck(self) -> bool:
+        """The load centre (half the bucket depth ahead of the hinge, along the bottom) over the body."""
+        ld = self.loader
+        b = ld.bucket
+        lc = b.local_to_world((0.5 * ld.bg.edge_x, 0.0))
+        ahead = lc.x - ld.chassis.position.x
+        return self.geom.distance(*self.top.point_ahead(ahead)) == 0.0
 
     def _bucket_low(self) -> float:
         """Lowest point of the bucket profile above the ground."""
@@ -351,10 +358,10 @@ class Simulation:
         rated = float(self.site.pile.bulk_density_kg_m3) * float(self.machine.bucket.heaped_volume_m3)
         tv = self.top
         e_top = tv.point_ahead(self.edge_ahead)
-        d_truck, over = tv.truck_relation(self.geom, self.edge_ahead)
-        # the operator sees the bucket clear the side when its hinge is well above it (the edge of a
-        # dumping bucket swings lower, as on a real machine's dump clearance)
-        over = over and ld.bucket.position.y > self.geom.side_height + 0.3
+        d_truck = self.geom.distance(*e_top)
+        # as in the lumped plant: the load centre over the body and the bucket's lowest point above
+        # the side
+        over = self._load_over_truck() and self._bucket_low() > self.geom.side_height
         if depth > self.max_depth:
             self.max_depth = depth
             self.snapshot = self._frame()
@@ -383,11 +390,11 @@ class Simulation:
             "bucket_height": ld.bucket.position.y,
             "heading": tv.psi,
             "articulation": tv.phi,
-            "distance_to_pile": self.toe - e_top[0],
+            "distance_to_pile": tv.distance_to_pile(self.toe, self.edge_ahead),
             "distance_to_truck": d_truck,
             "bucket_over_truck": 1.0 if over else 0.0,
             "pile_bearing": tv.bearing_to(self.toe, 0.0),
-            "truck_bearing": tv.bearing_to(*self.geom.truck_centre),
+            "truck_bearing": tv.bearing_to(*self.geom.centre),
             "gear_engaged": 1.0 if d.engaged else 0.0,
         }
         w_e = d.w_e

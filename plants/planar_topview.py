@@ -7,10 +7,11 @@ follows the kinematics of an articulated vehicle with the hinge midway between t
 
     dpsi/dt = (v sin(phi) + L_r dphi/dt) / (L_f cos(phi) + L_r)
 
-(no tyre side slip).  The site's V-pattern: the dig axis is +X through the pile toe at Y = 0; the
-reversal point P lies ``cycle.reverse_leg_m`` behind the toe on that axis; the truck leg leaves P at
-``cycle.v_angle_deg`` to the left, and the truck's near side crosses it where it is
-``truck.distance_m`` from the dig point.  The truck stands across the leg, ``TRUCK_WIDTH`` deep.
+(no tyre side slip), the shared ``plants.components.steering`` functions.  The site's V-pattern is
+the lumped plant's (``docs/plants.md``): the machine starts with its front axle at the origin, the
+vertex of the V, facing the pile toe on +X; the truck's near side is centred on the V's second leg,
+``truck.distance_m`` from the vertex at ``approach_angle_deg`` to the left, and its body
+(``body_length_m`` x ``body_width_m``) stands square to that leg.
 """
 
 from __future__ import annotations
@@ -18,9 +19,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-__all__ = ["TRUCK_WIDTH", "Geometry", "TopView", "wrap"]
+from .components.steering import articulation_rate, heading_rate
 
-TRUCK_WIDTH = 2.5  # [U] inside width of a 20-25 t dump body
+__all__ = ["Geometry", "TopView", "wrap"]
+
+CUSHION = math.radians(2.0)  # the articulation slows over this before its stops
 
 
 def wrap(a: float) -> float:
@@ -30,34 +33,35 @@ def wrap(a: float) -> float:
 
 @dataclass(frozen=True)
 class Geometry:
-    """Fixed top-view points of a site (the dig point moves with the pile toe)."""
+    """The truck's footprint in the top view."""
 
-    reverse_x: float  # reversal point P = (reverse_x, 0)
-    leg: tuple[float, float]  # unit vector of the truck leg
-    truck_near: tuple[float, float]  # where the leg crosses the truck's near side
-    truck_centre: tuple[float, float]
-    body_length: float
+    centre: tuple[float, float]
+    normal: tuple[float, float]  # along the V leg (the machine's approach direction)
+    tangent: tuple[float, float]
+    half_w: float
+    half_l: float
     side_height: float
 
     @classmethod
-    def of(cls, site, toe_x: float) -> Geometry:
-        px = toe_x - float(site.cycle.reverse_leg_m)
-        a = math.radians(site.cycle.v_angle_deg)
-        ux, uy = math.cos(a), math.sin(a)
-        d = float(site.truck.distance_m)
-        # |P + s u - D| = d with D = (toe, 0): s^2 + 2 s (P - D).u + |P - D|^2 - d^2 = 0
-        b = (px - toe_x) * ux
-        c = (px - toe_x) ** 2 - d * d
-        s = -b + math.sqrt(max(b * b - c, 0.0))
-        near = (px + s * ux, s * uy)
-        centre = (near[0] + ux * TRUCK_WIDTH / 2, near[1] + uy * TRUCK_WIDTH / 2)
-        return cls(px, (ux, uy), near, centre, float(site.truck.body_length_m), float(site.truck.side_height_m))
+    def of(cls, site) -> Geometry:
+        a = math.radians(site.truck.approach_angle_deg)
+        n = (math.cos(a), math.sin(a))
+        c = float(site.truck.distance_m) + 0.5 * float(site.truck.body_width_m)
+        return cls((c * n[0], c * n[1]), n, (-n[1], n[0]), 0.5 * float(site.truck.body_width_m),
+                   0.5 * float(site.truck.body_length_m), float(site.truck.side_height_m))
+
+    def distance(self, x: float, y: float) -> float:
+        """Top-view distance from (x, y) to the body's footprint (0 over it)."""
+        qx, qy = x - self.centre[0], y - self.centre[1]
+        qn = abs(qx * self.normal[0] + qy * self.normal[1]) - self.half_w
+        qt = abs(qx * self.tangent[0] + qy * self.tangent[1]) - self.half_l
+        return math.hypot(max(qn, 0.0), max(qt, 0.0))
 
 
 class TopView:
     """Integrates the front axle's top-view pose from side-view speed and steering."""
 
-    def __init__(self, machine, x0: float):
+    def __init__(self, machine, x0: float = 0.0):
         st = machine.steering
         self.phi_max = math.radians(st.articulation_max_deg)
         self.rate = math.radians(st.articulation_rate_deg_s)
@@ -71,10 +75,11 @@ class TopView:
 
     def advance(self, v: float, steer: float, h: float) -> None:
         """Advance by ``h`` with front-axle speed ``v`` (+ forward) and steering command ``steer``."""
-        phi_new = max(-self.phi_max, min(self.phi_max, self.phi + steer * self.rate * h))
+        dphi = articulation_rate(steer, self.phi, self.rate, self.phi_max, CUSHION)
+        phi_new = max(-self.phi_max, min(self.phi_max, self.phi + dphi * h))
         dphi = (phi_new - self.phi) / h
         phi_mid = 0.5 * (self.phi + phi_new)
-        dpsi = (v * math.sin(phi_mid) + self.lr * dphi) / (self.lf * math.cos(phi_mid) + self.lr)
+        dpsi = heading_rate(v, phi_mid, dphi, self.lf, self.lr)
         psi_mid = self.psi + 0.5 * h * dpsi
         self.x += h * v * math.cos(psi_mid)
         self.y += h * v * math.sin(psi_mid)
@@ -93,13 +98,9 @@ class TopView:
         cx, cy = self.cab()
         return wrap(math.atan2(py - cy, px - cx) - self.psi)
 
-    def truck_relation(self, g: Geometry, edge_ahead: float) -> tuple[float, bool]:
-        """Distance from the cutting edge to the truck's near side along the leg, and whether the
-        edge is over the body (inside its width and length)."""
-        ex, ey = self.point_ahead(edge_ahead)
-        ux, uy = g.leg
-        rx, ry = ex - g.truck_near[0], ey - g.truck_near[1]
-        along = rx * ux + ry * uy
-        across = -rx * uy + ry * ux
-        over = 0.0 <= along <= TRUCK_WIDTH and abs(across) <= g.body_length / 2
-        return -along, over
+    def distance_to_pile(self, toe: float, edge_ahead: float) -> float:
+        """From the cutting edge to the toe line along the heading (along X when nearly sideways)."""
+        ex, _ = self.point_ahead(edge_ahead)
+        d = toe - ex
+        c = math.cos(self.psi)
+        return d / c if c > 0.05 else d

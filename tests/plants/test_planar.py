@@ -20,7 +20,7 @@ def _cache(tmp_path_factory, monkeypatch):
 def small_site(n: int = 150, **pile) -> Site:
     site = Site()
     site.pile.particles = n
-    site.pile.toe_x_m = 3.0
+    site.pile.toe_x_m = 8.0
     for k, v in pile.items():
         setattr(site.pile, k, v)
     return site
@@ -112,8 +112,9 @@ def test_signals_at_rest_match_geometry():
     assert s["edge_in_pile"] == 0.0 and s["edge_depth"] == 0.0
     assert s["lift_at_bottom"] == 1.0 and s["bucket_tilted_back"] == 0.0
     assert s["edge_y"] == pytest.approx(0.0, abs=0.05)
-    # the machine starts with its edge at x = 0, the pile toe at toe_x (within one particle)
-    assert s["distance_to_pile"] == pytest.approx(3.0, abs=0.15)
+    # the machine starts with its front axle at x = 0, the pile toe at toe_x (within one particle)
+    ahead = p._sim.edge_ahead
+    assert s["distance_to_pile"] == pytest.approx(8.0 - ahead, abs=0.15)
     assert s["distance_to_pile"] == pytest.approx(-s["edge_x"], abs=1e-9)
     assert math.degrees(s["pile_slope"]) == pytest.approx(36.0, abs=6.0)
     assert r.telemetry["payload_mass"] == 0.0 and r.telemetry["delivered_mass"] == 0.0

@@ -21,7 +21,7 @@ def _cache(tmp_path_factory, monkeypatch):
 def near_pile(n: int = 300, **pile) -> Site:
     site = Site()
     site.pile.particles = n
-    site.pile.toe_x_m = 2.0
+    site.pile.toe_x_m = 6.5  # the edge starts ~4.5 m ahead of the front axle
     site.pile.height_m = 2.5
     for k, v in pile.items():
         setattr(site.pile, k, v)
