@@ -79,7 +79,10 @@ def evaluate(
     for name, v in signals.items():
         if name not in sig:
             raise ConfigError(f"plant {ruleset.spec.name!r} has no signal {name!r}{_hint(name, known)}")
-        sig[name] = float(v)
+        try:
+            sig[name] = float(v)
+        except (TypeError, ValueError):
+            raise ConfigError(f"signal {name!r} must be a number, got {v!r}") from None
     if not (rate > 0.0) or not (duration >= 0.0):
         raise ConfigError(f"evaluate needs rate > 0 and duration >= 0, got rate={rate!r}, duration={duration!r}")
     op = _variant(ruleset, phase, rule).operator(params)
