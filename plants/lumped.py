@@ -34,7 +34,7 @@ from plants.components.linkage import DEG, LinkageModel
 from plants.components.pile import PileModel
 from plants.components.steering import articulation_rate, heading_rate
 from plants.components.transmission import Shifter, TransmissionModel
-from plants.components.tyre import V_EPS, axle_loads, traction, traction_slope
+from plants.components.tyre import V_EPS, axle_loads, traction_and_slope
 from plants.contract import wheel_loader_spec
 from ruledsl.errors import PlantError
 from ruledsl.plant import StepResult, validate_inputs, validate_step
@@ -172,11 +172,16 @@ def derivatives(p: LumpedParams, x: list[float], u: tuple, want_aux: bool = Fals
     # --- engine, converter, drive line
     w_turb = ratio * ww if ratio != 0.0 else wt
     tau_p, tau_t = p.conv.torques(we, w_turb)
-    tau_e = eng.brake_torque(te, we)
-    tau_dem = eng.demand(throttle, we)
-    dte = (tau_dem - te) / eng.lag if eng.lag > 0.0 else 0.0
-    if eng.lag <= 0.0:
-        tau_e = eng.brake_torque(tau_dem, we)
+    # governor and fuelling (EngineModel.demand / brake_torque, with the full-load curve read once)
+    tmax = eng.full_load(we)
+    tau_dem = min(eng.droop * (eng.setpoint(throttle) - we), tmax)
+    tau_dem = max(tau_dem, -eng.drag(we))
+    if eng.lag > 0.0:
+        dte = (tau_dem - te) / eng.lag
+        tau_e = min(te, tmax)
+    else:
+        dte = 0.0
+        tau_e = tau_dem
     tau_h = hs.torque
     dwe = (tau_e - tau_p - tau_h) / eng.inertia
     if ratio != 0.0:
@@ -203,8 +208,7 @@ def derivatives(p: LumpedParams, x: list[float], u: tuple, want_aux: bool = Fals
     else:
         ds_da = 1.0 / den
         ds_dv = -1.0 / den
-    f_t = traction(s, fz, p.mu, p.s0)
-    k_s = traction_slope(s, fz, p.mu, p.s0)
+    f_t, k_s = traction_and_slope(s, fz, p.mu, p.s0)
     t_b = brake_torque(p.brake_max, brake, ww)
     dtb = brake_torque_slope(p.brake_max, brake, ww)
     th = math.tanh(v / RR_EPS)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["V_EPS", "axle_loads", "rolling_resistance", "slip", "traction"]
+__all__ = ["V_EPS", "axle_loads", "rolling_resistance", "slip", "traction", "traction_and_slope", "traction_slope"]
 
 V_EPS = 0.2  # m/s: floor of the slip denominator (keeps slip finite at standstill)
 
@@ -37,6 +37,15 @@ def traction_slope(s: float, fz: float, mu_peak: float, s0: float) -> float:
     if fz <= 0.0:
         return 0.0
     return mu_peak * fz * math.exp(-abs(s) / s0) / s0
+
+
+def traction_and_slope(s: float, fz: float, mu_peak: float, s0: float) -> tuple[float, float]:
+    """(:func:`traction`, :func:`traction_slope`) with one exponential."""
+    if fz <= 0.0:
+        return 0.0, 0.0
+    e = math.exp(-abs(s) / s0)
+    f = mu_peak * fz * (1.0 - e)
+    return (f if s >= 0.0 else -f), mu_peak * fz * e / s0
 
 
 def rolling_resistance(v: float, fz: float, coefficient: float, v_eps: float = 0.05) -> float:
