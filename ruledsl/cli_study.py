@@ -83,6 +83,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
     if args.workers is not None and args.workers < 1:
         raise UsageError("--workers must be at least 1")
+    if args.workers is not None and args.scheduler:
+        raise UsageError("--workers sizes the local pool; with --scheduler the Dask cluster has its own workers")
     ruleset = args.ruleset or _default_ruleset()
     plan = load_plan(args.plan)
     out = Path(args.out)

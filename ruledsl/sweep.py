@@ -169,7 +169,7 @@ class Plan(BaseModel):
         """The settings every run shares; a results directory may only be resumed with the same."""
         text = Path(ruleset).read_bytes() if Path(ruleset).is_file() else b""
         return {
-            "ruleset": str(ruleset),
+            "ruleset": Path(ruleset).name,  # the name and content, not the path: cwd may differ
             "ruleset_sha256": hashlib.sha256(text).hexdigest(),
             "plant": self.plant,
             "cycles": self.cycles,

@@ -365,3 +365,13 @@ def test_a_run_that_kills_its_worker_fails_alone_and_the_others_finish(tmp_path)
             assert row["status"] == "failed" and "the worker process died while running it" in row["error"]
         else:
             assert row["status"] == "ok"
+
+
+def test_workers_and_scheduler_together_are_a_usage_error(tmp_path, capsys):
+    from ruledsl.cli import main
+
+    plan = tmp_path / "plan.toml"
+    plan.write_text(plan_text("cycles = 1\n"))
+    code = main(["sweep", str(write_rules(tmp_path)), "--plan", str(plan), "--out", str(tmp_path / "o"),
+                 "--workers", "2", "--scheduler", "tcp://127.0.0.1:9"])
+    assert code == 2 and "--workers sizes the local pool" in capsys.readouterr().err
