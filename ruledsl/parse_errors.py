@@ -60,6 +60,23 @@ def _expected_phrase(expected: set[str]) -> str:
     return parts[0] if len(parts) == 1 else ", ".join(parts[:-1]) + " or " + parts[-1]
 
 
+def _acceptable(exc) -> set[str]:
+    """The terminals the parser would really accept here.
+
+    lark's ``expected`` is the action set of a merged LALR state (or the contextual lexer's
+    terminals), which lists tokens only valid in other contexts; the interactive parser tries each.
+    """
+    ip = getattr(exc, "interactive_parser", None)
+    if ip is not None:
+        try:
+            got = set(ip.accepts())
+        except Exception:  # noqa: BLE001 - wording only: fall back to lark's own set
+            got = set()
+        if got:
+            return got
+    return set(exc.expected or ())
+
+
 def _stack(exc) -> list:
     ip = getattr(exc, "interactive_parser", None)
     try:
@@ -70,7 +87,7 @@ def _stack(exc) -> list:
 
 def _context(stack: list, expected: set[str], found_type: str) -> str | None:
     """A specific sentence for the common mistakes, from what was read just before."""
-    toks = [v for v in stack[-3:]]
+    toks = list(stack[-5:])
     types = [v.type if isinstance(v, Token) else (v.data if isinstance(v, Tree) else "?") for v in toks]
 
     def ends(*seq: str) -> bool:
@@ -99,6 +116,8 @@ def _context(stack: list, expected: set[str], found_type: str) -> str | None:
         return "expected an indented block after ':'"
     if ends("ARROW") and "NAME" in expected:
         return "expected a phase name after '->'"
+    if ends("PARAM", "NAME", "EQ", "NUMBER") or ends("PARAM", "NAME", "EQ", "MINUS", "NUMBER"):
+        return "a param's default is a single number with an optional unit (no expression)"
     if ends("PARAM", "NAME", "EQ") or ends("PARAM", "NAME", "EQ", "MINUS"):
         return "expected a number: a param's default is a number with an optional unit"
     return None
@@ -107,7 +126,7 @@ def _context(stack: list, expected: set[str], found_type: str) -> str | None:
 def describe_unexpected_token(exc, lines: list[str]) -> tuple[str, int | None, int | None, int]:
     """(message, line, column, caret width) for a lark UnexpectedToken."""
     tok: Token = exc.token
-    expected = set(exc.expected or ())
+    expected = _acceptable(exc)
     stack = _stack(exc)
     line, col = getattr(tok, "line", None), getattr(tok, "column", None)
     width = max(1, len(str(tok))) if tok.type not in ("_NL", "_INDENT", "_DEDENT", "$END") else 1
@@ -136,8 +155,31 @@ def describe_unexpected_token(exc, lines: list[str]) -> tuple[str, int | None, i
         msg = f"{specific}, found {found}"
     else:
         msg = f"unexpected {found}; expected {_expected_phrase(expected)}"
+        after = _next_char(lines, line, col, len(str(tok)))
+        if tok.type == "EQ" and after == ">":
+            msg = "unexpected '=>': a step point is written 'x -> h'"
+        elif tok.type == "EQ" and any(isinstance(v, Token) and v.type == "EQ" for v in stack[-1:]):
+            msg = "unexpected '==': a channel is set with '='; '==' compares"
+        elif tok.type == "WHEN" and any(isinstance(v, Token) and v.type == "AFTER" for v in stack[-4:]):
+            msg = "'when' comes before 'after': -> PHASE when COND after DURATION"
+        elif tok.type == "WHILE" and any(isinstance(v, Token) and v.type == "RAMP" for v in stack[-4:]):
+            msg = "'while' comes before 'ramp': CHANNEL = EXPR while COND ramp RATE"
         if tok.type == "ARROW" and "ARROW" not in expected:
-            msg = "a transition '-> PHASE when ...' belongs inside a phase block, after its rules"
+            prev = stack[-1] if stack else None
+            if isinstance(prev, Token) and prev.type == "NAME":
+                msg = "a transition is written '-> PHASE when COND', with nothing before '->'"
+            else:
+                msg = "a transition '-> PHASE when ...' belongs inside a phase block, after its rules"
+        if tok.type == "RPAR" and not any(isinstance(v, Token) and v.type == "LPAR" for v in stack):
+            msg = "unmatched ')'"
         if tok.type == "COMP_OP" and any(isinstance(v, Token) and v.type == "COMP_OP" for v in stack[-3:]):
             msg = f"unexpected {found}: comparisons do not chain; write 'a < b and b < c'"
     return msg, line, col, width
+
+
+def _next_char(lines: list[str], line: int | None, col: int | None, width: int) -> str:
+    if line is None or col is None or not 0 < line <= len(lines):
+        return ""
+    text = lines[line - 1]
+    i = col - 1 + width
+    return text[i] if i < len(text) else ""

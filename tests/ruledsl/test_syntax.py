@@ -197,6 +197,16 @@ def test_calls_and_their_shapes():
         ('ruleset "x"\nphase a initial:\n    throttle = 1\n    -> b when\n', "expected an expression", 4, 14),
         ('ruleset "x"\nexample "e" in a:\n    for 1 s\n    for 2 s\n    expect x\n', "a second 'for'", 4, 5),
         ('ruleset "x"\nphase a initial initial:\n    -> a after 1 s\n', "'initial' written twice", 2, 9),
+        ('ruleset "x"\nphase a initial:\n    throttle == 1\n', "'==' compares", 3, 15),
+        ('ruleset "x"\nthrottle = step(x, 0 => 1, 1 => 0)\n', "a step point is written 'x -> h'", 2, 22),
+        ('ruleset "x"\nphase a initial:\n    -> a after 1 s when x\n', "'when' comes before 'after'", 3, 20),
+        ('ruleset "x"\nthrottle = 1 ramp 1/s while x\n', "'while' comes before 'ramp'", 2, 23),
+        ('ruleset "x"\nphase a initial:\n    a -> b\n', "nothing before '->'", 3, 7),
+        ('ruleset "x"\nthrottle = 1)\n', "unmatched ')'", 2, 13),
+        ('ruleset "x"\nparam p = 1 + 2\n', "a single number", 2, 13),
+        ('ruleset "x"\nparam p 1\n', "unexpected number '1'; expected '='", 2, 9),
+        ('ruleset "x"\nphase a initial:\n    rule r:\n    throttle = 1\n', "expected an indented block", 4, 5),
+        ('ruleset "x"\nthrottle = (1) if x\n', "expected an operator, 'ramp', 'while' or end of line", 2, 16),
     ],
 )
 def test_syntax_errors_are_readable_and_located(text, message, line, column):
