@@ -356,14 +356,14 @@ def test_every_phase_is_reachable_and_the_cycle_closes(ruleset):
         assert "approach" in reach(name), f"{name} cannot get back to the next cycle"
 
 
-def test_every_phase_but_the_approach_has_a_time_out(ruleset):
-    """Where a human would give up (a fill that never ends, a truck never reached) a time-out
-    moves on.  The approach drives on until it meets the pile (or stands against it)."""
+def test_every_phase_has_a_time_out(ruleset):
+    """Where a human would give up (a fill that never ends, a truck never reached, a pile
+    never met) a time-out moves on, so no phase can hold the operator for ever."""
     for p in _phases(ruleset):
         timeouts = [t for t in p.transitions if t.after is not None and t.when is None]
-        if p.name == "approach":
-            continue
         assert timeouts, f"phase {p.name} has no time-out"
+        # and it is the last way out: every condition written before it gets its chance
+        assert p.transitions[-1] is timeouts[-1], p.name
 
 
 def test_every_phase_carries_an_example(ruleset):
