@@ -149,16 +149,33 @@ def _dig_windows(df: Any, h: float) -> list[tuple[int, int, int, int, int, bool]
 
 
 def _draw_pile(ax: Any, site: Any, x_lo: float, x_hi: float) -> None:
-    """The ground and the site's pile as it was at the start (toe at x = 0), over ``[x_lo, x_hi]``."""
+    """The ground, and the site's nominal pile (toe at x = 0, its slope and height) as an outline.
+
+    Only an outline: a plant may build its pile differently (the planar plant's settled particles
+    lie where they came to rest), so the figure also draws the surface the plant reported
+    (:func:`_draw_sensed_surface`).
+    """
     p = site.pile
     run = p.height_m / math.tan(math.radians(p.slope_deg))
-    right = max(x_hi, 0.5)
+    right = max(x_hi, run + 1.0)
     ax.fill([x_lo, right, right, x_lo], [0.0, 0.0, -1.0, -1.0], color="0.85", lw=0, zorder=0)
-    xs = [0.0, run, max(run, right), max(run, right)]
-    ys = [0.0, p.height_m, p.height_m, 0.0]
-    ax.fill(xs, ys, color="#d9c9a3", alpha=0.6, lw=0, zorder=0, label=f"pile at the start ({p.slope_deg:g}° slope)")
-    ax.plot([x_lo, 0.0, run, max(run, right)], [0.0, 0.0, p.height_m, p.height_m], color="#8a7447", lw=1.0,
-            zorder=1)
+    ax.plot([x_lo, 0.0, run, right], [0.0, 0.0, p.height_m, p.height_m], color="#8a7447", lw=1.0, ls="--",
+            zorder=1, label=f"nominal pile of the site ({p.slope_deg:g}°)")
+
+
+def _draw_sensed_surface(ax: Any, ex: Any, ey: Any, depth: Any, inside: Any) -> None:
+    """The pile surface above the cutting edge while it was in the pile: ``edge_y + edge_depth``.
+
+    This is the surface as the plant saw it at each moment, so it shows the pile the bucket
+    actually dug, in either plant, without a plant-specific surface channel.
+    """
+    import numpy as np
+
+    ys = np.where(inside > 0.5, ey + depth, np.nan)
+    if np.isfinite(ys).any():
+        ax.fill_between(ex, ey, ys, where=np.isfinite(ys), color="#d9c9a3", alpha=0.6, lw=0, zorder=0,
+                        label="pile above the edge, as the plant saw it")
+        ax.plot(ex, ys, color="#8a7447", lw=1.3, zorder=2)
 
 
 def _angle_marks(ax: Any, t: Any, ex: Any, ey: Any, ang: Any, t_in: float, h: float) -> int:
@@ -207,6 +224,7 @@ def _bucket_filling(df: Any, summary: dict, path: Path, *, machine: Any, site: A
         cmap = fg.pyplot().get_cmap("tab10")
         for k, (c, a, b, *_) in enumerate(windows[1:], start=1):
             top.plot(ex_all[a:b], ey_all[a:b], color=cmap(k % 10), lw=0.9, alpha=0.7, label=f"cycle {c}")
+        _draw_sensed_surface(top, ex, ey, column(df, "edge_depth")[lo:hi], column(df, "edge_in_pile")[lo:hi])
         top.plot(ex, ey, color="black", lw=1.6, zorder=3, label=f"cutting edge, cycle {c0}")
         i_in = first_in - lo
         top.plot(ex[i_in], ey[i_in], "o", color="tab:green", ms=6, zorder=6, label="enters the pile")
