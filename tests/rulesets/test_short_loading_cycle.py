@@ -318,7 +318,9 @@ def test_a_human_brakes_before_changing_direction(ruleset):
         assert standing["next_phase"] == nxt
     # breaking out of the pile while still creeping forward: brake first, then reverse
     creeping = ruledsl.evaluate(ruleset, "exit", {"edge_in_pile": 1.0, "speed": 2 * KMH}, duration=0.5)
-    assert creeping["throttle"] == 0.0 and creeping["brake"] > 0.3
+    assert creeping["throttle"] == 0.0 and creeping["brake"] > 0.3 and creeping["gear"] == "F1"
+    standing = ruledsl.evaluate(ruleset, "exit", {"edge_in_pile": 1.0, "speed": 0.0}, duration=0.5)
+    assert standing["gear"] == "R2" and standing["brake"] == 0.0 and standing["lift"] == pytest.approx(1.0)
 
 
 # ---------------------------------------------------------------------------- structure
