@@ -108,7 +108,6 @@ class _Gen:
         }
         self.need_prev |= {names.index(a.target) for a in self.rs.defaults if a.ramp is not None and a.target in names}
         self.let_names: list[tuple[str, ...]] = []
-        self.statics: list[tuple[ast.Step, ast.Expr, ast.Expr]] = []
         self.rates: list[ast.Expr] = []
         self.read: set[str] = set()
         self.phase_signals: list[tuple[str, ...]] = []
