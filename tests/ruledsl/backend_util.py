@@ -6,6 +6,7 @@ import textwrap
 
 from plants.contract import wheel_loader_spec
 from ruledsl import ast
+from ruledsl.check import check
 from ruledsl.compile import compile_ruleset
 from ruledsl.syntax import parse_text
 
@@ -15,27 +16,7 @@ SIGNALS = tuple(s.name for s in SPEC.signals)
 HEADER = 'ruleset "test"\nthrottle = 0\nbrake = 0\nsteer = 0\nlift = 0\ntilt = 0\ngear = N\n'
 
 
-def _written_order_check(rs: ast.Ruleset, spec) -> ast.CheckedRuleset:
-    """Stand-in for ruledsl.check.check while the checker is not in the tree (lets in written order)."""
-    lets = {None: rs.lets}
-    for p in rs.phases:
-        group = []
-        for s in p.body:
-            if isinstance(s, ast.Let):
-                group.append(s)
-            elif isinstance(s, ast.Rule):
-                group += [a for a in s.body if isinstance(a, ast.Let)]
-        lets[p.name] = tuple(group)
-    initial = next(p.name for p in rs.phases if p.initial)
-    return ast.CheckedRuleset(ast=rs, spec=spec, symbols={}, channels=spec.inputs, initial=initial,
-                              lets_in_order=lets, signals_read=frozenset())
-
-
 def check_text(text: str, spec=SPEC, header: bool = True) -> ast.CheckedRuleset:
-    try:
-        from ruledsl.check import check
-    except ModuleNotFoundError:
-        check = _written_order_check
     src = (HEADER if header else "") + textwrap.dedent(text)
     return check(parse_text(src, "<test>"), spec)
 
