@@ -28,7 +28,8 @@ Every run has an id computed from its axis values alone, so the same point of a 
 same id: finished runs are found again when a sweep resumes (or grows), and nothing is redone.
 Results are journalled to ``DIR/results.jsonl`` after every run (an append, flushed) and
 ``DIR/results.parquet`` (one row per run) is rewritten atomically from the journal at most every
-``parquet_every_s`` seconds and always at the end, also on Ctrl-C.
+``parquet_every_s`` seconds (5; longer when a rewrite is slow, so it takes at most 2 % of the time)
+and always at the end, also on Ctrl-C.
 """
 
 from __future__ import annotations
@@ -397,7 +398,7 @@ class ResultStore:
     """The journal and table of one sweep directory."""
 
     def __init__(self, out_dir: str | os.PathLike, plan: Plan, points: list[RunPoint], fingerprint: dict,
-                 *, parquet_every_s: float = 2.0):
+                 *, parquet_every_s: float = 5.0):
         self.dir = Path(out_dir)
         self.plan = plan
         self.points = points
@@ -406,7 +407,8 @@ class ResultStore:
         self.table = self.dir / "results.parquet"
         self.rows: dict[str, dict[str, Any]] = {}
         self.parquet_every_s = parquet_every_s
-        self._last_write = 0.0
+        self._last_write = time.monotonic()  # the first snapshot after parquet_every_s
+        self._write_cost = 0.0
         self._dirty = False
         import pandas  # noqa: F401 - imported now, not inside the first run's result handling
         import pyarrow.parquet  # noqa: F401
@@ -452,7 +454,9 @@ class ResultStore:
             fh.write(line)
         self.rows[row["run_id"]] = row
         self._dirty = True
-        if time.monotonic() - self._last_write >= self.parquet_every_s:
+        # The table is a snapshot of the journal; rewriting it costs ~0.1 s with a hundred columns,
+        # so it is rewritten at most every parquet_every_s, and never more than 2 % of the time.
+        if time.monotonic() - self._last_write >= max(self.parquet_every_s, 50.0 * self._write_cost):
             self.write_table()
 
     def frame(self):
@@ -476,11 +480,13 @@ class ResultStore:
         return df.reset_index(drop=True)
 
     def write_table(self) -> None:
+        t0 = time.monotonic()
         df = self.frame()
         tmp = self.table.with_name(self.table.name + ".tmp")
         df.to_parquet(tmp, index=False)
         os.replace(tmp, self.table)
         self._last_write = time.monotonic()
+        self._write_cost = self._last_write - t0
         self._dirty = False
 
     def flush(self) -> None:
@@ -521,7 +527,7 @@ def _row(result: Mapping[str, Any], point: RunPoint, axes: list[str]) -> dict[st
 
 def run_sweep(plan: Plan, ruleset: str | os.PathLike, out_dir: str | os.PathLike, executor_handle, *,
               keep_timeseries: bool = False, retry_failed: bool = False, progress=None,
-              runner: str | None = None, parquet_every_s: float = 2.0) -> SweepReport:
+              runner: str | None = None, parquet_every_s: float = 5.0) -> SweepReport:
     """Run every unfinished point of ``plan`` through ``executor_handle`` (see ruledsl.executors).
 
     ``progress(done, failed, total)`` is called after every run.  At most twice as many runs as
