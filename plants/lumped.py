@@ -9,8 +9,8 @@ wheel speed, ground speed, free turbine speed (used only while no gear is engage
 tilt angle, bucket volume, top-view position x, y, heading, articulation; fuel, engine work,
 drive-train energy, hydraulic energy, delivered and spilled mass.
 
-Integration (the default, ``integrator="imex"``): fixed sub-steps (5 ms, 4 per 20 ms operator step)
-of a linearly implicit Euler scheme.  The stiff pair (wheel speed, ground speed), whose tyre-slip,
+Integration (the default, ``integrator="imex"``): fixed sub-steps (10 ms; 5 ms while the cutting
+edge is at the pile, where the bucket filling varies fastest) of a linearly implicit Euler scheme.  The stiff pair (wheel speed, ground speed), whose tyre-slip,
 brake and pile-resistance forces have time constants down to ~0.1 ms at standstill, is advanced
 implicitly with its analytic 2x2 Jacobian; every other state is advanced explicitly (their
 fastest time constants are ~30 ms: governor droop with the torque lag, end-stop cushions).  The same
@@ -50,6 +50,7 @@ STATE_NAMES = (
 N_STATES = len(STATE_NAMES)
 STOP_TOL = 1.0 * DEG  # an angle within this of its end stop counts as "at the stop"
 RR_EPS = 0.05  # m/s, rolling-resistance regularisation
+PILE_MARGIN = 0.3  # m: the edge this close to the toe or the pile's top counts as "at the pile"
 
 
 def _wrap(a: float) -> float:
@@ -309,13 +310,18 @@ class LumpedPlant:
 
     spec = SPEC
 
-    def __init__(self, *, integrator: str = "imex", substep: float = 0.01, rtol: float = 1e-8) -> None:
+    def __init__(self, *, integrator: str = "imex", substep: float = 0.01, substep_pile: float | None = 0.005,
+                 rtol: float = 1e-8) -> None:
         if integrator not in ("imex", "radau"):
             raise PlantError(f"lumped: unknown integrator {integrator!r} (use 'imex' or 'radau')")
-        if not (substep > 0 and math.isfinite(substep)):
-            raise PlantError(f"lumped: substep must be a positive number, got {substep!r}")
+        for name, val in (("substep", substep), ("substep_pile", substep if substep_pile is None else substep_pile)):
+            if isinstance(val, bool) or not isinstance(val, (int, float)) or not (val > 0 and math.isfinite(val)):
+                raise PlantError(f"lumped: {name} must be a positive number, got {val!r}")
         self.integrator = integrator
         self.substep = float(substep)
+        # the bucket filling is the one fast-varying part of the cycle: finer sub-steps while the edge
+        # is in (or within PILE_MARGIN of) the pile, coarse ones elsewhere
+        self.substep_pile = float(substep if substep_pile is None else substep_pile)
         self.rtol = float(rtol)
         self._p: LumpedParams | None = None
         self._last = None
@@ -374,7 +380,9 @@ class LumpedPlant:
              float(inputs["lift"]), float(inputs["tilt"]))
         try:
             if self.integrator == "imex":
-                n = max(1, math.ceil(h / self.substep - 1e-9))
+                a = self._last[1] if self._last is not None else None
+                near = a is not None and a.edge_x > -PILE_MARGIN and a.edge_y < p.pile.height + PILE_MARGIN
+                n = max(1, math.ceil(h / (self.substep_pile if near else self.substep) - 1e-9))
                 hs = h / n
                 # the observation of the last step evaluated the model at this state: reuse it when the
                 # inputs are the same (bit-for-bit the same arithmetic as evaluating again)
