@@ -299,7 +299,9 @@ def _check_depth(tree: Tree, file: str, lines: list[str]) -> None:
 _CALL_SHAPES = ("step", "step5", "latch")
 _EXPR_RULES = {"binary", "unary", "number", "boolean", "name", "phase_ref", "call", "group", "call_args", "point",
                "keyword_arg"}
-_STATEMENTS = {"ruleset_decl", "allow", "param", "let", "assign", "transition", "given", "for_clause", "expect"}
+# Nodes whose span ends on their first line (a block's span is its header line, for the caret).
+_STATEMENTS = {"ruleset_decl", "allow", "param", "let", "assign", "transition", "given", "for_clause", "expect",
+               "phase", "rule", "example"}
 
 
 def _unquote(tok: Token) -> str:
@@ -325,7 +327,8 @@ class _Builder:
                 return Span(file=self.file)
             line, col, eline, ecol = m.line, m.column, m.end_line, m.end_column
             if node.data in _STATEMENTS and eline is not None and line is not None and eline > line:
-                # a statement's meta runs up to the next line (its newline token): end it on its line
+                # a statement's meta runs up to the next line (its newline token), a block's to its
+                # end: end both on their first line
                 text = self.lines[line - 1].split("#", 1)[0].rstrip() if 0 < line <= len(self.lines) else ""
                 eline, ecol = line, max(col + 1, len(text) + 1)
         src = self.lines[line - 1] if line and 0 < line <= len(self.lines) else None
