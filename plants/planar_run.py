@@ -145,7 +145,10 @@ class Simulation:
         inb = self.loader.in_bucket(pos) & w.alive & (w.lane == lane)
         self.inb = inb
         # material riding on the machine (in or on the bucket, on the arm) is not the pile's surface
-        pile = w.alive & (w.lane == 0) & ~self.loader.on_machine(pos)
+        # (on the haul road the machine passes through the pile lane without touching it)
+        pile = w.alive & (w.lane == 0)
+        if not lane:
+            pile &= ~self.loader.on_machine(pos)
         x_lo = min(self.toe0 - 6.0, self.loader.edge()[0] - 1.0)
         self.prof_x0 = x_lo
         prof = surface_profile(pos[pile], w.radius[pile], x_lo, w.back_wall_x + 0.6, BIN)
