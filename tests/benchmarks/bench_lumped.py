@@ -3,7 +3,7 @@
 For each machine (``medium`` and ``medium-weak-converter`` by default) it runs the shipped ruleset
 ``rulesets/short_loading_cycle.rules`` for one cycle through ``ruledsl.run.run``:
 
-1. *speed*: the default plant (IMEX fixed sub-steps of 10 ms), ``--repeat`` times; it reports the
+1. *speed*: the default plant (IMEX fixed sub-steps of 10 ms, 5 ms at the pile), ``--repeat`` times; it reports the
    median of ``simulated_time_s / wall_time_s`` of the summaries (the whole run: ruleset compile,
    config, loop, KPIs; no files), of the loop alone (``wall_time_loop_s``) and of the process's CPU
    time for the whole run (one core's worth of work, insensitive to other jobs on a shared
@@ -12,7 +12,8 @@ For each machine (``medium`` and ``medium-weak-converter`` by default) it runs t
 2. *accuracy*: the same model, operator and inputs policy with ``integrator="radau"`` (scipy
    solve_ivp Radau restarted at every 20 ms communication step, rtol 1e-8, atol 1e-8 x state scale);
    cycle time, payload and fuel per cycle of the two runs are compared (target: within 1 %);
-3. optionally (``--substeps``) the IMEX result at other sub-step lengths, to show convergence.
+3. optionally (``--substeps``) the IMEX result at other sub-step lengths (the same length at the
+   pile and elsewhere), to show convergence.
 
     python tests/benchmarks/bench_lumped.py [--repeat 5] [--machines medium,...] [--substeps 0.02,0.005]
                                             [--json tests/benchmarks/results/lumped.json]
@@ -77,7 +78,7 @@ def main() -> int:
         dev = {k: (fast[k] - ref[k]) / ref[k] if fast[k] is not None and ref[k] else None for k in KEYS}
         extra = {}
         for sub in filter(None, args.substeps.split(",")):
-            extra[sub] = kpis(one(machine, LumpedPlant(substep=float(sub)))[0])
+            extra[sub] = kpis(one(machine, LumpedPlant(substep=float(sub), substep_pile=float(sub)))[0])
         results[machine] = {
             "simulated_time_s": s0["simulated_time_s"],
             "rtf_summary_median": rtf_summary,
