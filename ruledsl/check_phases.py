@@ -11,7 +11,9 @@ from . import ast
 from .check_expr import const_value, unify
 from .units import format_dim
 
-__all__ = ["check_examples", "check_phases"]
+__all__ = ["MAX_EXAMPLE_S", "check_examples", "check_phases"]
+
+MAX_EXAMPLE_S = 3600.0  # an example steps at 50 Hz: an hour is 180 000 steps
 
 
 def _dym(name, pool) -> str:
@@ -139,6 +141,9 @@ def check_examples(c) -> None:
                     c.error("an example's 'for' must be a constant duration (e.g. 2 s)", ex.duration.span)
                 elif v < 0:
                     c.error(f"an example's 'for' must not be negative (it is {v:g} s)", ex.duration.span)
+                elif v > MAX_EXAMPLE_S:
+                    c.error(f"an example's 'for' is at most {MAX_EXAMPLE_S:g} s (it is {v:g} s): examples test "
+                            "rules, a whole run is 'ruledsl run'", ex.duration.span)
         if not ex.expects:
             c.error(f"example \"{ex.title}\" has no 'expect' line: it would test nothing", ex.span)
         for e in ex.expects:

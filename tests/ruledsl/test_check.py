@@ -338,6 +338,7 @@ def ex(body: str) -> str:
         ('example "e" in a:\n    given speed = 1, speed = 2\n    expect throttle < 1\n', "'speed' is given twice"),
         ('example "e" in a:\n    given wheel_slip = speed / (1 m/s)\n    expect throttle < 1\n', "must be a constant"),
         ('example "e" in a:\n    for 2 m\n    expect throttle < 1\n', "an example's 'for' must be a time"),
+        ('example "e" in a:\n    for 2 h\n    expect throttle < 1\n', "an example's 'for' is at most 3600 s (it is 7200 s)"),
         ('example "e" in a:\n    expect throtle < 1\n', "unknown channel 'throtle' (did you mean 'throttle'?)"),
         ('example "e" in a:\n    expect throttle\n', "an 'expect' must be a condition"),
         ('example "e" in a:\n    expect phase == b\n', "unknown phase 'b'"),
