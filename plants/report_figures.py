@@ -26,6 +26,7 @@ from ruledsl.report import figures as fg
 from .report import (
     RAD_S_TO_RPM,
     column,
+    cycle_kpis,
     engine_operating_points,
     fill_window,
     full_load_torque,
@@ -221,6 +222,9 @@ def _bucket_filling(df: Any, summary: dict, path: Path, *, machine: Any, site: A
     else:
         c0, lo, hi, first_in, last_in, left = windows[0]
         ex, ey = ex_all[lo:hi], ey_all[lo:hi]
+        cyc = _cycles(df)
+        top.set_title(_dig_caption(c0, df.iloc[np.flatnonzero(cyc == cyc[first_in])], machine, site, h),
+                      fontsize=8.5, loc="left")
         cmap = fg.pyplot().get_cmap("tab10")
         for k, (c, a, b, *_) in enumerate(windows[1:], start=1):
             top.plot(ex_all[a:b], ey_all[a:b], color=cmap(k % 10), lw=0.9, alpha=0.7, label=f"cycle {c}")
@@ -252,6 +256,21 @@ def _bucket_filling(df: Any, summary: dict, path: Path, *, machine: Any, site: A
         _equal_scale(top, x_lo, x_hi, y_lo, y_hi)
     bot.set_xlim(top.get_xlim())
     return fg.save_figure(fig, path)
+
+
+def _dig_caption(ordinal: int, rows: Any, machine: Any, site: Any, h: float) -> str:
+    """One line of the dig's KPIs for the figure (computed here from the rows, not from the summary)."""
+    k = cycle_kpis(rows, machine=machine, site=site, rate=1.0 / h)
+    bits = [f"cycle {ordinal}:"]
+    bits.append(f"fill {k['fill_time_s']:.1f} s" if k["fill_time_s"] is not None else "fill not finished")
+    if k["payload_kg"]:
+        bits.append(f"delivered {k['payload_kg'] / 1e3:.2f} t (fill factor {k['fill_factor']:.2f})")
+    elif k["payload_at_exit_kg"] is not None:
+        bits.append(f"{k['payload_at_exit_kg'] / 1e3:.2f} t in the bucket at the exit")
+    if k["peak_power_fill_kW"] is not None:
+        bits.append(f"peak engine power {k['peak_power_fill_kW']:.0f} kW "
+                    f"({100 * k['peak_power_fill_fraction']:.0f} % of rated)")
+    return ", ".join(bits[:1]) + " " + ", ".join(bits[1:])
 
 
 def _equal_scale(ax: Any, x_lo: float, x_hi: float, y_lo: float, y_hi: float) -> None:
