@@ -206,6 +206,9 @@ def _save(state: PileState, path: Path) -> None:
         with os.fdopen(fd, "wb") as f:
             np.savez(f, pos=state.pos, vel=state.vel, radius=state.radius, mass=state.mass,
                      meta=np.array([state.back_wall_x, state.packing, state.settle_time]))
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # the mode a plain open() gives (mkstemp makes 0600)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
