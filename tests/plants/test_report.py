@@ -300,13 +300,14 @@ def test_figures_of_a_run_with_a_nan_tail_mid_dig(tmp_path):
 
 
 def test_a_failing_figure_does_not_stop_the_others(tmp_path):
-    # no machine: the two figures that need the engine fail, the other two are still written
+    # no site: the bucket-filling figure (pile outline, fill factor) fails, the other three are written
     with pytest.raises(RuntimeError) as err:
-        draw_figures(synthetic_run(cycles=1), SUMMARY, tmp_path, machine=None, site=Site())
+        draw_figures(synthetic_run(cycles=1), SUMMARY, tmp_path, machine=Machine(), site=None)
     msg = str(err.value)
-    assert "power_split.png" in msg and "load_duty.png" in msg
-    assert (tmp_path / "bucket_filling.png").exists() and (tmp_path / "operator_inputs.png").exists()
-    assert not (tmp_path / "load_duty.png").exists()
+    assert "bucket_filling.png" in msg and "operator_inputs.png" not in msg
+    for name in ("operator_inputs.png", "power_split.png", "load_duty.png"):
+        assert (tmp_path / name).exists(), name
+    assert not (tmp_path / "bucket_filling.png").exists()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
 
 
