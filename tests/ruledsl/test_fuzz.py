@@ -143,3 +143,95 @@ def test_cli_on_random_files(data, command):
     assert "Traceback" not in out + err
     if code == 1 and command != "test":
         assert str(path) in err
+
+
+# ---------------------------------------------------------------- well-formed random rulesets
+NUM_SIGNALS = ("wheel_slip", "bucket_fill")  # dimensionless signals
+BOOL_SIGNALS = ("edge_in_pile", "bucket_tilted_back", "lift_at_top")
+
+
+def num_expr(depth: int):
+    leaf = st.one_of(
+        st.floats(-3, 3, allow_nan=False).map(lambda v: repr(round(v, 3))),
+        st.sampled_from(NUM_SIGNALS + ("p", "q")),
+        st.sampled_from(["speed / (1 m/s)", "lift_angle / (10 deg)", "time_in_phase / (1 s)"]),
+    )
+    if depth <= 0:
+        return leaf
+    sub = num_expr(depth - 1)
+    cond = bool_expr(depth - 1)
+    return st.one_of(
+        leaf,
+        st.tuples(sub, st.sampled_from("+-*/"), sub).map(lambda t: f"({t[0]} {t[1]} {t[2]})"),
+        sub.map(lambda e: f"-{e}"),
+        sub.map(lambda e: f"abs({e})"),
+        st.tuples(sub, sub).map(lambda t: f"min({t[0]}, {t[1]})"),
+        st.tuples(sub, sub, sub).map(lambda t: f"clamp({t[0]}, {t[1]}, {t[2]})"),
+        sub.map(lambda e: f"integral({e}) / (1 s)"),
+        st.tuples(st.sampled_from(["step", "step5"]), sub, st.floats(-2, 2, allow_nan=False), sub,
+                  st.floats(-2, 2, allow_nan=False), sub)
+        .map(lambda t: f"{t[0]}({t[1]}, {t[2]:.3f} -> {t[3]}, {t[4]:.3f} -> {t[5]})"),
+        st.tuples(sub, cond).map(lambda t: f"step({t[0]}, 0 -> 0, 1 -> 1)"),
+    )
+
+
+def bool_expr(depth: int):
+    leaf = st.one_of(st.sampled_from(BOOL_SIGNALS + ("true", "false")),
+                     st.sampled_from(["time_in_phase > 0.5 s", "wheel_slip > p", "speed < 1 km/h"]))
+    if depth <= 0:
+        return leaf
+    sub = bool_expr(depth - 1)
+    num = num_expr(depth - 1)
+    return st.one_of(
+        leaf,
+        st.tuples(num, st.sampled_from(["<", "<=", ">", ">=", "==", "!="]), num).map(" ".join),
+        sub.map(lambda e: f"not ({e})"),
+        st.tuples(sub, st.sampled_from(["and", "or"]), sub).map(lambda t: f"({t[0]} {t[1]} {t[2]})"),
+        st.tuples(sub, sub).map(lambda t: f"latch({t[0]}, until: {t[1]})"),
+        sub.map(lambda e: f"held({e}, 0.1 s)"),
+    )
+
+
+@st.composite
+def well_formed(draw) -> str:
+    lines = ['ruleset "gen"', "param p = 0.3", "param q = -0.7", "throttle = 0", "brake = 0", "steer = 0",
+             "lift = 0", "tilt = 0", "gear = N"]
+    n_phases = draw(st.integers(1, 3))
+    for k in range(n_phases):
+        lines.append(f"phase ph{k}{' initial' if k == 0 else ''}:")
+        for ch in draw(st.lists(st.sampled_from(["throttle", "brake", "steer", "lift", "tilt"]), max_size=4,
+                                unique=True)):
+            op = draw(st.sampled_from(["=", "*=", "+=", "= ... while"]))
+            value = draw(num_expr(2))
+            ramp = draw(st.sampled_from(["", " ramp 2/s", " ramp p"]))
+            if op == "= ... while":
+                lines.append(f"    {ch} = {value} while {draw(bool_expr(1))}{ramp}")
+            else:
+                lines.append(f"    {ch} {op} {value}{ramp}")
+        lines.append(f"    -> ph{(k + 1) % n_phases} when {draw(bool_expr(2))}")
+        lines.append(f"    -> ph{(k + 1) % n_phases} after 5 s")
+    lines += ['example "gen" in ph0:', f"    given wheel_slip = {draw(st.sampled_from(['0', '0.2', '1']))}",
+              "    for 0.2 s", "    expect throttle >= 0 and throttle <= 1"]
+    return "\n".join(lines) + "\n"
+
+
+@settings(derandomize=True, deadline=None, max_examples=120,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(well_formed())
+def test_well_formed_rulesets_check_compile_and_run_their_examples(text):
+    from ruledsl.compile import compile_ruleset
+    from ruledsl.examples import run_examples
+
+    try:
+        checked = check(parse_text(text, "gen.rules"), SPEC)
+    except RuledslError as exc:
+        # only the checks that depend on values may refuse a generated file
+        assert all("step" in d.message or "shadows" in d.message for d in exc.diagnostics
+                   if d.severity == "error"), str(exc)
+        return
+    try:
+        compiled = compile_ruleset(checked)
+    except RuledslError:
+        return
+    for r in run_examples(compiled):
+        assert r.passed, (r.message, text)  # the clamp keeps throttle in 0..1 whatever the rules say
