@@ -122,12 +122,14 @@ def test_test_quiet_prints_only_failures_and_the_summary(valid):
     assert code == 0 and out == "2 passed, 0 failed\n"
 
 
-def test_check_path_does_not_import_heavy_libraries():
+@pytest.mark.parametrize("plant", [PLANT, "lumped", "planar"])
+def test_check_path_does_not_import_heavy_libraries(plant):
+    # the language modules themselves, and the whole `ruledsl check` with each shipped plant
     code = (
         "import sys, json\n"
         "import ruledsl.cli_lang, ruledsl.check, ruledsl.syntax\n"
         "from ruledsl.cli import main\n"
-        f"main(['check', '--quiet', '--plant', {PLANT!r}, {str(SHIPPED)!r}])\n"
+        f"main(['check', '--quiet', '--plant', {plant!r}, {str(SHIPPED)!r}])\n"
         "print(json.dumps([m for m in ('scipy', 'pandas', 'matplotlib') if m in sys.modules]))\n"
     )
     res = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True, text=True, cwd=REPO,
