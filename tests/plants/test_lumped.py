@@ -263,3 +263,38 @@ def test_a_machine_that_cannot_be_modelled_is_a_plant_error():
     m.engine.high_idle_rpm = 1700.0  # below the rated speed: no governor droop
     with pytest.raises(PlantError, match="high idle"):
         LumpedPlant().reset(m, Site())
+
+
+def test_the_truck_sits_on_the_second_leg_of_the_v():
+    """distance_to_truck at the start, by hand from the documented geometry (docs/plants.md)."""
+    r = LumpedPlant().reset(Machine(), Site())
+    a = 45 * DEG
+    c = (8.0 + 1.25) * math.cos(a), (8.0 + 1.25) * math.sin(a)  # body centre: near side 8 m out, 2.5 m wide
+    ex = 12.0 + r.signals["edge_x"]  # cutting edge, world x (y = 0)
+    qn = abs((ex - c[0]) * math.cos(a) + (0 - c[1]) * math.sin(a)) - 1.25
+    qt = abs(-(ex - c[0]) * math.sin(a) + (0 - c[1]) * math.cos(a)) - 2.5
+    assert r.signals["distance_to_truck"] == pytest.approx(math.hypot(max(qn, 0), max(qt, 0)), rel=1e-9)
+    assert r.signals["bucket_over_truck"] == 0.0
+
+
+def test_dumping_over_the_truck_delivers_the_load_and_conserves_mass():
+    p = LumpedPlant()
+    p.reset(Machine(), Site())
+    link, par = p._p.link, p._p
+    a = 45 * DEG
+    lx, _ = link.load_centre(link.lift_max, link.tilt_max)
+    x = p._x
+    x[5], x[6] = link.lift_max, link.tilt_max
+    x[8] = par.truck_c[0] - lx * math.cos(a)
+    x[9] = par.truck_c[1] - lx * math.sin(a)
+    x[10] = a
+    x[7] = 3.0  # m^3, within what a rolled-back bucket keeps (1.05 x 3.4)
+    m0 = 3.0 * 1600.0
+    r = p.step(_u(brake=1.0), H)
+    assert r.signals["bucket_over_truck"] == 1.0
+    for _ in range(150):  # full throttle in N: the pump at high idle dumps in ~1.5 s
+        r = p.step(_u(throttle=1.0, brake=1.0, tilt=-1.0), H)
+    assert r.signals["bucket_dumped"] == 1.0
+    delivered, spilled, left = r.telemetry["delivered_mass"], r.info["spilled_kg"], r.telemetry["payload_mass"]
+    assert delivered + spilled + left == pytest.approx(m0, rel=1e-9)
+    assert delivered > 0.97 * m0 and spilled < 1e-6 * m0
