@@ -26,13 +26,18 @@ from .errors import DslSyntaxError, Span
 from .parse_errors import describe_unexpected_token
 from .units import UnitError, parse_unit
 
-__all__ = ["MAX_BYTES", "MAX_DEPTH", "MAX_LINE", "build_parser", "get_parser", "parse_file", "parse_text"]
+__all__ = ["KEYWORDS", "MAX_BYTES", "MAX_DEPTH", "MAX_LINE", "build_parser", "get_parser", "parse_file", "parse_text"]
 
 GRAMMAR_PATH = Path(__file__).with_name("grammar.lark")
 MAX_DEPTH = 64  # nesting of expressions; deeper trees would overflow later recursive stages
 MAX_LINE = 10_000  # characters in one line
 MAX_BYTES = 1_000_000  # size of a rule file (the shipped ruleset has 25 kB; lark takes ~10 s per MB)
 
+# The keyword terminals of grammar.lark (a test keeps the two in step).
+KEYWORDS = frozenset({
+    "ruleset", "allow", "unsensed", "param", "let", "phase", "initial", "final", "rule", "example", "in", "given",
+    "for", "expect", "when", "after", "while", "ramp", "and", "or", "not", "true", "false",
+})
 _NUMBER_PARTS = re.compile(r"((?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)\s*(.*)")
 
 
@@ -337,6 +342,12 @@ class _Builder:
     def error(self, message: str, node) -> DslSyntaxError:
         return DslSyntaxError(message, self.span(node))
 
+    def ident(self, tok: Token) -> str:
+        """A name as written; keywords are reserved even where lark's contextual lexer lets them through."""
+        if str(tok) in KEYWORDS:
+            raise self.error(f"'{tok}' is a reserved word and cannot be used as a name", tok)
+        return str(tok)
+
     @staticmethod
     def trees(node: Tree, data: str | None = None) -> list[Tree]:
         return [c for c in node.children if isinstance(c, Tree) and (data is None or c.data == data)]
@@ -390,11 +401,11 @@ class _Builder:
         num = self.number_token(self.tokens(tree, "NUMBER")[0])
         if self.tokens(tree, "MINUS"):
             num = ast.Num(-num.value, num.unit, num.dim, span=num.span)
-        return ast.Param(str(name), num, span=self.span(tree))
+        return ast.Param(self.ident(name), num, span=self.span(tree))
 
     def let(self, tree: Tree) -> ast.Let:
         name = self.tokens(tree, "NAME")[0]
-        return ast.Let(str(name), self.expr(tree.children[-1]), span=self.span(tree))
+        return ast.Let(self.ident(name), self.expr(tree.children[-1]), span=self.span(tree))
 
     def assign(self, tree: Tree) -> ast.Assign:
         target = tree.children[0]
@@ -406,7 +417,7 @@ class _Builder:
         for t in self.trees(tree, "ramp_clause"):
             ramp = self.expr(t.children[-1])
         return ast.Assign(
-            target=str(target), op=str(op), value=value, when=when, ramp=ramp,
+            target=self.ident(target), op=str(op), value=value, when=when, ramp=ramp,
             span=self.span(tree), target_span=self.span(target),
         )
 
@@ -427,7 +438,7 @@ class _Builder:
             elif item.data == "transition":
                 transitions.append(self.transition(item))
         return ast.Phase(
-            name=str(name), body=tuple(body), transitions=tuple(transitions),
+            name=self.ident(name), body=tuple(body), transitions=tuple(transitions),
             initial="initial" in flags, final="final" in flags, span=self.span(tree),
         )
 
@@ -436,7 +447,7 @@ class _Builder:
         body = []
         for item in self.trees(tree):
             body.append(self.assign(item) if item.data == "assign" else self.let(item))
-        return ast.Rule(str(name), tuple(body), span=self.span(tree))
+        return ast.Rule(self.ident(name), tuple(body), span=self.span(tree))
 
     def transition(self, tree: Tree) -> ast.Transition:
         target = self.tokens(tree, "NAME")[0]
@@ -445,21 +456,21 @@ class _Builder:
             when = self.expr(t.children[-1])
         for t in self.trees(tree, "after_clause"):
             after = self.expr(t.children[-1])
-        return ast.Transition(str(target), when, after, span=self.span(tree), target_span=self.span(target))
+        return ast.Transition(self.ident(target), when, after, span=self.span(tree), target_span=self.span(target))
 
     def example(self, tree: Tree) -> ast.Example:
         title = _unquote(self.tokens(tree, "STRING")[0])
         phase = self.tokens(tree, "NAME")[0]
         rule = None
         for r in self.trees(tree, "example_rule"):
-            rule = str(self.tokens(r, "NAME")[0])
+            rule = self.ident(self.tokens(r, "NAME")[0])
         given, expects = [], []
         duration = None
         for item in self.trees(tree):
             if item.data == "given":
                 for b in self.trees(item, "binding"):
                     nm = b.children[0]
-                    given.append((str(nm), self.expr(b.children[-1]), self.span(nm)))
+                    given.append((self.ident(nm), self.expr(b.children[-1]), self.span(nm)))
             elif item.data == "for_clause":
                 if duration is not None:
                     raise self.error("a second 'for' line: an example runs for one duration", item)
@@ -467,7 +478,7 @@ class _Builder:
             elif item.data == "expect":
                 expects.append(self.expr(item.children[-1]))
         return ast.Example(
-            title=title, phase=str(phase), rule=rule, given=tuple(given), duration=duration,
+            title=title, phase=self.ident(phase), rule=rule, given=tuple(given), duration=duration,
             expects=tuple(expects), span=self.span(tree),
         )
 
@@ -496,7 +507,7 @@ class _Builder:
             if node.type == "NUMBER":
                 return self.number_token(node)
             if node.type == "NAME":
-                return ast.Name(str(node), span=self.span(node))
+                return ast.Name(self.ident(node), span=self.span(node))
             raise self.error(f"unexpected {node!s}", node)  # pragma: no cover
         kind = node.data
         span = self.span(node)
@@ -505,7 +516,7 @@ class _Builder:
         if kind == "boolean":
             return ast.Bool(node.children[0].type == "TRUE", span=span)
         if kind == "name":
-            return ast.Name(str(node.children[0]), span=span)
+            return ast.Name(self.ident(node.children[0]), span=span)
         if kind == "phase_ref":
             return ast.Name("phase", span=span)
         if kind == "group":

@@ -237,3 +237,14 @@ def test_nesting_deeper_than_the_limit_is_a_syntax_error_not_a_recursion_error()
 def test_non_string_input_is_refused():
     with pytest.raises(DslSyntaxError):
         parse_text(b'ruleset "x"\n')  # type: ignore[arg-type]
+
+
+def test_keywords_match_the_grammar_and_are_reserved_everywhere():
+    from ruledsl.syntax import GRAMMAR_PATH, KEYWORDS
+
+    grammar = GRAMMAR_PATH.read_text(encoding="utf-8")
+    assert set(re.findall(r'^[A-Z_0-9]+: "([a-z]+)"$', grammar, flags=re.MULTILINE)) == KEYWORDS
+    for text, col in [('let in = 3\n', 5), ('let final = 3\n', 5), ('phase when initial:\n    -> a after 1 s\n', 7),
+                      ('param rule = 1\n', 7), ('throttle = 1 + final\n', 16)]:
+        err = syntax_error('ruleset "k"\n' + text)
+        assert "is a reserved word" in err.message and (err.line, err.column) == (2, col), err
