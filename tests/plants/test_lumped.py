@@ -99,9 +99,8 @@ def test_scripted_cycle_lands_in_the_sheet_bands(cycle):
     assert 3.0 <= t_fill <= 8.0
     delivered = res[-1].telemetry["delivered_mass"]
     assert 4500 <= delivered <= 6500
-    peak = max(r.telemetry["payload_mass"] for r in res)
-    fill_factor = peak / (m.bucket.heaped_volume_m3 * Site().pile.bulk_density_kg_m3)
-    assert 0.85 <= fill_factor <= 1.1  # in the pile the bucket may hold up to 1.1 heaped before spilling
+    fill_factor = delivered / (m.bucket.heaped_volume_m3 * Site().pile.bulk_density_kg_m3)
+    assert 0.85 <= fill_factor <= 1.05
     in_fill = [r for r in res if op.marks["fill"] <= r.t <= op.marks["retract"]]
     assert max(r.telemetry["power_engine"] for r in in_fill) >= 0.9 * m.engine.rated_power_W
     stall_rpm = [r.signals["engine_speed"] / RPM for r in in_fill if r.telemetry["power_engine"] > 150e3]
