@@ -69,7 +69,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--counts", default="500,1000,2000,4000")
     ap.add_argument("--cycles", type=int, default=1)
-    ap.add_argument("--ruleset", default=None, help="rule file (default: the shipped short loading cycle)")
+    ap.add_argument("--ruleset", default=str(Path(__file__).resolve().parents[2] / "rulesets" / "short_loading_cycle.rules"),
+                    help="rule file (default: the shipped short loading cycle)")
     ap.add_argument("--set", action="append", default=[], help="extra machine/site override PATH=VALUE")
     ap.add_argument("--sleep", action="store_true", help="let resting particles sleep")
     ap.add_argument("--seed", type=int, default=0)
