@@ -179,7 +179,7 @@ def worker_name() -> str:
 
 
 def execute(task: RunTask) -> dict[str, Any]:
-    """Run one task here; return ``{run_id, status, error, summary, wall_time_s, worker}``.
+    """Run one task here; return ``{run_id, status, error, summary, wall_time_s, cpu_time_s, worker}``.
 
     ``status`` is ``"ok"`` for a completed run, ``"failed"`` for a run that failed (its summary says
     why) or could not be carried out (a bad machine name, an exception: ``summary`` is None).
@@ -187,6 +187,7 @@ def execute(task: RunTask) -> dict[str, Any]:
     from .errors import RuledslError
 
     t0 = time.perf_counter()
+    cpu0 = time.process_time()
     summary = None
     try:
         plant = _plant_for(task.plant, task.plant_options)
@@ -209,6 +210,7 @@ def execute(task: RunTask) -> dict[str, Any]:
         "error": error,
         "summary": summary,
         "wall_time_s": time.perf_counter() - t0,
+        "cpu_time_s": time.process_time() - cpu0,  # wall >> cpu: the worker waited for a core
         "worker": worker_name(),
     }
 

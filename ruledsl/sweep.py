@@ -69,7 +69,7 @@ __all__ = [
 Scalar = str | int | float | bool
 FIXED_AXES = ("machine", "site", "seed")
 AXIS_PREFIXES = ("param.", "set.")
-RESERVED = ("run_id", "status", "error", "wall_time_s", "worker")
+RESERVED = ("run_id", "status", "error", "wall_time_s", "worker", "cpu_time_s")
 
 
 def _check_axis(name: str) -> None:
@@ -463,7 +463,7 @@ class ResultStore:
         """This plan's rows as a DataFrame, in plan order."""
         import pandas as pd
 
-        lead = ["run_id", *self.plan.axes, "status", "error", "wall_time_s", "worker"]
+        lead = ["run_id", *self.plan.axes, "status", "error", "wall_time_s", "worker", "cpu_time_s"]
         rows = [self.rows[p.run_id] for p in self.points if p.run_id in self.rows]
         df = pd.DataFrame(rows)
         if df.empty:
@@ -520,7 +520,8 @@ def _row(result: Mapping[str, Any], point: RunPoint, axes: list[str]) -> dict[st
     row: dict[str, Any] = {"run_id": point.run_id}
     row.update({a: point.values.get(a) for a in axes})
     row.update(status=result["status"], error=result.get("error"),
-               wall_time_s=result.get("wall_time_s"), worker=result.get("worker"))
+               wall_time_s=result.get("wall_time_s"), worker=result.get("worker"),
+               cpu_time_s=result.get("cpu_time_s"))
     row.update(summary_columns(result.get("summary"), axes))
     return row
 

@@ -16,8 +16,10 @@ about the same):
 
 Reported: runs per minute, speed-up against ``plain``, the overhead of ``pool-1`` against ``plain``
 ((wall_pool1 - wall_plain) / wall_plain: start-up + scheduling + result handling with no
-parallelism to hide it), and the time the sweep's own process spent handling results (journal,
-table, progress) as a share of the run time.  Writes ``tests/benchmarks/results/bench_sweep.json``.
+parallelism to hide it), the time the sweep's own process spent handling results (journal,
+table, progress) as a share of the run time, and CPU seconds (the sweep's process plus the workers'
+CPU inside the runs, against the plain loop's): on a machine shared with other jobs the wall times
+swing, the CPU seconds much less.  Writes ``tests/benchmarks/results/bench_sweep.json``.
 """
 
 from __future__ import annotations
@@ -54,20 +56,20 @@ def plain_loop(plan, ruleset: str, out: Path) -> dict:
 
     tasks = make_tasks(plan, expand(plan), ruleset, out)
     execute(tasks[0])  # warm-up: imports, plant build, compile
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     results = [execute(t) for t in tasks]
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     return {"wall_s": wall, "runs": len(tasks), "failed": sum(r["status"] != "ok" for r in results),
-            "run_time_s": sum(r["wall_time_s"] for r in results)}
+            "run_time_s": sum(r["wall_time_s"] for r in results), "cpu_s": cpu}
 
 
 def swept(plan, ruleset: str, out: Path, handle) -> dict:
     from ruledsl.sweep import run_sweep
 
     stamps: list[float] = []
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     rep = run_sweep(plan, ruleset, out, handle, progress=lambda done, failed, total: stamps.append(time.perf_counter()))
-    wall = time.perf_counter() - t0
+    wall, main_cpu = time.perf_counter() - t0, time.process_time() - c0
     import pandas as pd
 
     df = pd.read_parquet(out / "results.parquet")
@@ -76,7 +78,23 @@ def swept(plan, ruleset: str, out: Path, handle) -> dict:
     steady = (len(done) - 1) / (done[-1] - done[0]) * 60.0 if len(done) > 1 and done[-1] > done[0] else None
     return {"wall_s": wall, "runs": rep.ran, "failed": rep.failed, "handling_s": rep.handling_s,
             "run_time_s": float(df["wall_time_s"].sum()), "workers_used": int(df["worker"].nunique()),
-            "first_result_s": done[0] - t0 if done else None, "steady_runs_per_min": steady}
+            "first_result_s": done[0] - t0 if done else None, "steady_runs_per_min": steady,
+            # CPU seconds: the sweep's own process, and the workers inside the runs (includes each
+            # worker's one ruleset compile); unlike wall times, these do not grow with other jobs.
+            "main_cpu_s": main_cpu, "worker_cpu_s": float(df["cpu_time_s"].sum()),
+            "worker_cpu_after_first_s": _cpu_after_first(out)}
+
+
+def _cpu_after_first(out: Path) -> tuple[float, int]:
+    """(CPU seconds, runs) of every run but each worker's first (which parses and compiles the rules)."""
+    seen: set[str] = set()
+    cpu, n = 0.0, 0
+    for line in (out / "results.jsonl").read_text().splitlines():  # in the order the runs finished
+        row = json.loads(line)
+        if row["worker"] in seen:
+            cpu, n = cpu + row["cpu_time_s"], n + 1
+        seen.add(row["worker"])
+    return cpu, n
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -125,6 +143,19 @@ def main(argv: list[str] | None = None) -> int:
         ssp = f"{r['steady_speedup_vs_plain']:.2f}" if r.get("steady_speedup_vs_plain") else "-"
         print(f"{name:8} {r['wall_s']:8.2f} {r['runs_per_min']:9.1f} {r['speedup_vs_plain']:9.2f} {first:>13} "
               f"{steady:>16} {ssp:>16} {r['failed']:7d} {hand:>11}")
+    plain_cpu_run = res["plain"]["cpu_s"] / res["plain"]["runs"]
+    print(f"{'variant':8} {'CPU main s':>11} {'CPU in runs s':>14} {'CPU total vs plain':>19} "
+          f"{'CPU/run after 1st, vs plain':>28}")
+    for name, r in res.items():
+        if "main_cpu_s" in r:
+            r["cpu_overhead_vs_plain"] = (r["main_cpu_s"] + r["worker_cpu_s"]) / res["plain"]["cpu_s"] - 1.0
+            cpu_after, n_after = r["worker_cpu_after_first_s"]
+            r["cpu_per_run_after_first_vs_plain"] = (cpu_after / n_after) / plain_cpu_run - 1.0 if n_after else None
+            after = f"{100 * r['cpu_per_run_after_first_vs_plain']:+.1f}%" if n_after else "-"
+            print(f"{name:8} {r['main_cpu_s']:11.2f} {r['worker_cpu_s']:14.2f} "
+                  f"{100 * r['cpu_overhead_vs_plain']:+18.1f}% {after:>28}")
+        else:
+            print(f"{name:8} {'-':>11} {r['cpu_s']:14.2f} {'':>19} {'':>28}")
     overhead = res["pool-1"]["wall_s"] / plain - 1.0
     print(f"pool-1 against the plain loop: {100 * overhead:+.1f} % in all (start-up, scheduling, results)")
     if res["pool-1"].get("steady_runs_per_min"):
