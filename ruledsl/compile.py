@@ -244,6 +244,14 @@ class _Gen:
                 for j, (c, g) in enumerate(conds):
                     em.emit(f"{'if' if j == 0 else 'elif'} {c}: {v} = {g}")
             return v
+        if not contribs and not overrides and (base is None or (isinstance(base.value, ast.Num) and base.ramp is None)):
+            # a constant: clamp it here, not at every step
+            num(ch.neutral if base is None else base.value.value)  # refuses anything but a number
+            x = float(ch.neutral) if base is None else float(base.value.value)
+            em.emit(f"{v} = {num(min(max(x, float(ch.low)), float(ch.high)))}")
+            if ci in self.need_prev and not numpy:
+                em.emit(f"{em.slot(ci)} = {v}")
+            return v
         if base is None:
             b = num(ch.neutral)
         else:
