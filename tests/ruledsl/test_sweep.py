@@ -292,38 +292,31 @@ def test_progress_line_counts_runs_and_estimates_the_time_left():
     assert p.line(5, 1, 10, now=130.0) == "sweep [#####-----] 5/10 done, 1 failed, 0m50s left"
 
 
-DRIVER = """
-import sys
-from ruledsl.executors import local_pool
-from ruledsl.sweep import load_plan, run_sweep
-if __name__ == "__main__":
-    plan = load_plan(sys.argv[1])
-    with local_pool(2) as h:
-        run_sweep(plan, sys.argv[3], sys.argv[2], h, parquet_every_s=0)
-"""
-
-
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL])
 def test_an_interrupted_sweep_keeps_what_finished_and_resumes(tmp_path, sig):
-    (tmp_path / "driver.py").write_text(DRIVER)
     rules = write_rules(tmp_path)
     plan_file = tmp_path / "plan.toml"
     plan_file.write_text(plan_text('[set]\n"machine.slow_reset_s" = 0.2\n[grid]\n'
                                    '"param.push" = [0.5, 0.6, 0.7, 0.8, 0.9, 1.0]\n"set.site.goal_m" = [1.0, 2.0]\n'))
     out = tmp_path / "out"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    proc = subprocess.Popen([sys.executable, str(tmp_path / "driver.py"), str(plan_file), str(out), str(rules)],
-                            cwd=tmp_path, env=env, start_new_session=True)
+    cmd = [sys.executable, "-m", "ruledsl.cli", "sweep", str(rules), "--plan", str(plan_file), "--out", str(out),
+           "--workers", "2"]
+    proc = subprocess.Popen(cmd, cwd=tmp_path, env=env, start_new_session=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     journal = out / "results.jsonl"
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and (not journal.exists() or len(journal.read_text().splitlines()) < 3):
         time.sleep(0.05)
     os.killpg(proc.pid, sig)  # the whole group, as a terminal's Ctrl-C (or a kill of the job) does
-    proc.wait(20)
+    _, err = proc.communicate(timeout=30)
     done = len(journal.read_text().splitlines())
     assert 3 <= done < 12
-    if sig == signal.SIGINT:  # Ctrl-C writes the table before leaving
+    if sig == signal.SIGINT:  # Ctrl-C writes the table before leaving, and says so
+        assert proc.returncode == 130 and b"ruledsl: interrupted" in err
         assert len(pd.read_parquet(out / "results.parquet")) >= 3
+    else:
+        assert proc.returncode == -signal.SIGKILL
     plan = parse_plan(plan_file.read_text())
     with local_pool(2) as handle:
         rep = run_sweep(plan, str(rules), out, handle)
