@@ -134,10 +134,14 @@ def parse_file(path) -> ast.Ruleset:
         p = Path(name)
         if p.is_dir():
             raise DslSyntaxError("is a directory, not a rule file", where)
-        size = p.stat().st_size
-        if size > 16 * MAX_BYTES:  # too large even to look at; smaller ones get a located message
-            raise DslSyntaxError(f"file too large ({size} bytes; a rule file may have at most {MAX_BYTES})", where)
-        data = p.read_bytes()
+        if p.exists() and not p.is_file():
+            raise DslSyntaxError("is not a regular file (a device, pipe or socket)", where)
+        cap = 16 * MAX_BYTES  # too large even to look at; smaller ones get a located message
+        with p.open("rb") as fh:
+            data = fh.read(cap + 1)
+        if len(data) > cap:
+            raise DslSyntaxError(f"file too large (over {cap} bytes; a rule file may have at most {MAX_BYTES})",
+                                 where)
     except FileNotFoundError:
         raise DslSyntaxError("no such file", where) from None
     except IsADirectoryError:

@@ -120,3 +120,12 @@ def test_many_lets_check_in_linear_time(tmp_path):
     p = write_bytes(tmp_path, "chain.rules", text.encode())
     code, _out, err = run_cli("check", "--quiet", "--plant", PLANT, str(p))
     assert code == 0 and err == ""
+
+
+def test_devices_and_pipes_are_not_read(tmp_path):
+    import os
+
+    fifo = tmp_path / "pipe.rules"
+    os.mkfifo(fifo)  # opening it would block until a writer comes
+    assert_clean_error(fifo, None, None, "is not a regular file")
+    assert_clean_error(Path("/dev/zero"), None, None, "is not a regular file")  # reading it would never end
