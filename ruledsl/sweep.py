@@ -26,10 +26,7 @@ Axes are ``machine``, ``site``, ``seed``, ``param.NAME`` and ``set.PATH``.  Unqu
 
 Every run has an id computed from its axis values alone, so the same point of a plan always has the
 same id: finished runs are found again when a sweep resumes (or grows), and nothing is redone.
-Results are journalled to ``DIR/results.jsonl`` after every run (an append, flushed) and
-``DIR/results.parquet`` (one row per run) is rewritten atomically from the journal at most every
-``parquet_every_s`` seconds (5; longer when a rewrite is slow, so it takes at most 2 % of the time)
-and always at the end, also on Ctrl-C.
+Results are journalled after every run and kept as a table (see :mod:`ruledsl.sweep_store`).
 """
 
 from __future__ import annotations
@@ -38,7 +35,6 @@ import difflib
 import hashlib
 import itertools
 import json
-import math
 import os
 import re
 import time
@@ -50,6 +46,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from .errors import ConfigError, Span
+from .sweep_store import ResultStore, _atomic_write, summary_columns
 
 __all__ = [
     "Distribution",
@@ -69,7 +66,6 @@ __all__ = [
 Scalar = str | int | float | bool
 FIXED_AXES = ("machine", "site", "seed")
 AXIS_PREFIXES = ("param.", "set.")
-RESERVED = ("run_id", "status", "error", "wall_time_s", "worker", "cpu_time_s")
 
 
 def _check_axis(name: str) -> None:
@@ -360,144 +356,6 @@ def make_tasks(plan: Plan, points: Iterable[RunPoint], ruleset: str, out_dir: st
             **({"runner": runner} if runner else {}),
         ))
     return tasks
-
-
-# ------------------------------------------------------------------------------------------------
-# Results
-
-
-def summary_columns(summary: Mapping[str, Any] | None, axes: Iterable[str]) -> dict[str, Any]:
-    """Flatten a run summary into table columns.
-
-    Scalars become columns under their key, nested tables join with dots
-    (``operability.throttle.dose``), lists become their length as ``n_<key>`` (``n_cycles``).
-    A key that clashes with an axis or a sweep column gets the prefix ``summary.``.
-    """
-    if not summary:
-        return {}
-    taken = set(RESERVED) | set(axes)
-    out: dict[str, Any] = {}
-
-    def put(key: str, v: Any) -> None:
-        if isinstance(v, dict):
-            for k2, v2 in v.items():
-                put(f"{key}.{k2}", v2)
-        elif isinstance(v, (list, tuple)):
-            out[f"n_{key}"] = len(v)
-        elif v is None or isinstance(v, (str, int, float, bool)):
-            out[f"summary.{key}" if key in taken else key] = v
-
-    for k, v in summary.items():
-        if k in ("sets",):
-            continue
-        put(k, v)
-    return out
-
-
-class ResultStore:
-    """The journal and table of one sweep directory."""
-
-    def __init__(self, out_dir: str | os.PathLike, plan: Plan, points: list[RunPoint], fingerprint: dict,
-                 *, parquet_every_s: float = 5.0):
-        self.dir = Path(out_dir)
-        self.plan = plan
-        self.points = points
-        self.by_id = {p.run_id: p for p in points}
-        self.journal = self.dir / "results.jsonl"
-        self.table = self.dir / "results.parquet"
-        self.rows: dict[str, dict[str, Any]] = {}
-        self.parquet_every_s = parquet_every_s
-        self._last_write = time.monotonic()  # the first snapshot after parquet_every_s
-        self._write_cost = 0.0
-        self._dirty = False
-        import pandas  # noqa: F401 - imported now, not inside the first run's result handling
-        import pyarrow.parquet  # noqa: F401
-
-        self.dir.mkdir(parents=True, exist_ok=True)
-        self._check_fingerprint(fingerprint)
-        self._read_journal()
-
-    def _check_fingerprint(self, fp: dict) -> None:
-        meta = self.dir / "sweep.json"
-        if meta.exists():
-            old = json.loads(meta.read_text()).get("settings", {})
-            if old != json.loads(json.dumps(fp)):
-                diff = [k for k in sorted(set(old) | set(fp)) if old.get(k) != json.loads(json.dumps(fp)).get(k)]
-                raise ConfigError(
-                    f"{self.dir} holds a sweep with other fixed settings ({', '.join(diff)} differ); "
-                    "use another --out, or --restart to discard it",
-                    Span(file=self.plan.source),
-                )
-        _atomic_write(meta, json.dumps({"settings": fp, "axes": self.plan.axes}, indent=2))
-
-    def _read_journal(self) -> None:
-        if not self.journal.exists():
-            return
-        with self.journal.open("rb") as fh:
-            for raw in fh:
-                try:
-                    row = json.loads(raw)
-                except ValueError:  # a line cut short by a killed process
-                    continue
-                self.rows[row["run_id"]] = row
-
-    def finished(self, *, retry_failed: bool = False) -> set[str]:
-        """Ids of this plan's runs that need no rerun."""
-        return {rid for rid, row in self.rows.items()
-                if rid in self.by_id and (row["status"] == "ok" or not retry_failed)}
-
-    def add(self, row: dict[str, Any]) -> None:
-        # One line per run, flushed to the OS: a killed process (Ctrl-C, SIGKILL) loses nothing.
-        # No fsync: that guards against a power cut, at ~4 ms a run.
-        line = json.dumps(row, allow_nan=True, default=str) + "\n"
-        with self.journal.open("a", encoding="utf-8") as fh:
-            fh.write(line)
-        self.rows[row["run_id"]] = row
-        self._dirty = True
-        # The table is a snapshot of the journal; rewriting it costs ~0.1 s with a hundred columns,
-        # so it is rewritten at most every parquet_every_s, and never more than 2 % of the time.
-        if time.monotonic() - self._last_write >= max(self.parquet_every_s, 50.0 * self._write_cost):
-            self.write_table()
-
-    def frame(self):
-        """This plan's rows as a DataFrame, in plan order."""
-        import pandas as pd
-
-        lead = ["run_id", *self.plan.axes, "status", "error", "wall_time_s", "worker", "cpu_time_s"]
-        rows = [self.rows[p.run_id] for p in self.points if p.run_id in self.rows]
-        df = pd.DataFrame(rows)
-        if df.empty:
-            return pd.DataFrame(columns=lead)
-        for c in lead:
-            if c not in df:
-                df[c] = None
-        df = df[lead + [c for c in df.columns if c not in lead]]
-        for c in df.columns:
-            if df[c].dtype == object:
-                kinds = {type(v) for v in df[c] if v is not None and not (isinstance(v, float) and math.isnan(v))}
-                if len(kinds) > 1 and not kinds <= {int, float}:
-                    df[c] = [None if v is None else str(v) for v in df[c]]
-        return df.reset_index(drop=True)
-
-    def write_table(self) -> None:
-        t0 = time.monotonic()
-        df = self.frame()
-        tmp = self.table.with_name(self.table.name + ".tmp")
-        df.to_parquet(tmp, index=False)
-        os.replace(tmp, self.table)
-        self._last_write = time.monotonic()
-        self._write_cost = self._last_write - t0
-        self._dirty = False
-
-    def flush(self) -> None:
-        if self._dirty or not self.table.exists():
-            self.write_table()
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
 
 
 # ------------------------------------------------------------------------------------------------
