@@ -79,7 +79,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     import shutil
 
     from .executors import open_executor
-    from .sweep import load_plan, run_sweep
+    from .sweep import load_plan, preflight, run_sweep
 
     if args.workers is not None and args.workers < 1:
         raise UsageError("--workers must be at least 1")
@@ -87,6 +87,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         raise UsageError("--workers sizes the local pool; with --scheduler the Dask cluster has its own workers")
     ruleset = args.ruleset or _default_ruleset()
     plan = load_plan(args.plan)
+    preflight(plan, ruleset)  # a broken rule file or a misspelt param stops here, not in every run
     out = Path(args.out)
     if args.restart and out.exists():
         for name in ("results.jsonl", "results.parquet", "sweep.json"):

@@ -58,6 +58,7 @@ __all__ = [
     "load_plan",
     "make_tasks",
     "parse_plan",
+    "preflight",
     "run_id",
     "run_sweep",
     "summary_columns",
@@ -356,6 +357,30 @@ def make_tasks(plan: Plan, points: Iterable[RunPoint], ruleset: str, out_dir: st
             **({"runner": runner} if runner else {}),
         ))
     return tasks
+
+
+def preflight(plan: Plan, ruleset: str | os.PathLike) -> None:
+    """Stop a sweep that cannot work before any run: the plant, the rule file, the param names.
+
+    Loads the plant's spec, parses, checks and compiles the rule file (its errors come with file,
+    line and column) and checks every ``param.NAME`` axis and ``[params]`` name against the
+    ruleset.  Values are not checked here: a value a run cannot take is that run's failure.
+    """
+    from .plant import load_plant
+    from .runsetup import _param_table, load_ruleset
+
+    factory = load_plant(plan.plant)
+    spec = getattr(factory, "spec", None) or factory().spec
+    compiled = load_ruleset(ruleset, spec)
+    known = list(_param_table(compiled))
+    names = [(f"params.{k}", k) for k in plan.params]
+    names += [(f"grid.{a}", a[6:]) for a in plan.grid if a.startswith("param.")]
+    names += [(f"random.{a}", a[6:]) for a in (plan.random.axes if plan.random else {}) if a.startswith("param.")]
+    for where, name in names:
+        if name not in known:
+            close = difflib.get_close_matches(name, known, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ConfigError(f"field '{where}': the ruleset has no param {name!r}{hint}", Span(file=plan.source))
 
 
 # ------------------------------------------------------------------------------------------------

@@ -368,3 +368,22 @@ def test_workers_and_scheduler_together_are_a_usage_error(tmp_path, capsys):
     code = main(["sweep", str(write_rules(tmp_path)), "--plan", str(plan), "--out", str(tmp_path / "o"),
                  "--workers", "2", "--scheduler", "tcp://127.0.0.1:9"])
     assert code == 2 and "--workers sizes the local pool" in capsys.readouterr().err
+
+
+def test_a_misspelt_param_or_a_broken_ruleset_stops_the_sweep_before_any_run(tmp_path, capsys):
+    from ruledsl.cli import main
+
+    rules = write_rules(tmp_path)
+    plan = tmp_path / "plan.toml"
+    plan.write_text(plan_text('[grid]\n"param.psuh" = [0.5, 1.0]\n'))
+    args = ["sweep", str(rules), "--plan", str(plan), "--out", str(tmp_path / "o"), "--quiet"]
+    assert main(args) == 1
+    err = capsys.readouterr().err
+    assert "field 'grid.param.psuh': the ruleset has no param 'psuh' (did you mean 'push'?)" in err
+    assert not (tmp_path / "o").exists()
+    plan.write_text(plan_text('[grid]\n"param.push" = [0.5, 1.0]\n'))
+    rules.write_text(rules.read_text().replace("-> back when at_goal", "-> back when at_gaol"))
+    assert main(args) == 1
+    err = capsys.readouterr().err
+    assert f"{rules}:" in err and "at_gaol" in err
+    assert not (tmp_path / "o").exists()
