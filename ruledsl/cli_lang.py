@@ -90,6 +90,12 @@ def check_file(path: str, spec):
     return check(parse_file(path), spec)
 
 
+def _shown(path: str) -> str:
+    from .syntax import printable_path
+
+    return printable_path(path)
+
+
 def _summary(checked) -> str:
     rs = checked.ast
     n_rules = sum(1 for ph in rs.phases for item in ph.body if type(item).__name__ == "Rule")
@@ -127,7 +133,7 @@ def cmd_check(args) -> int:
             continue
         _print_warnings(checked, args.quiet)
         if not args.quiet:
-            print(f"ok: {path} ({_summary(checked)})")
+            print(f"ok: {_shown(path)} ({_summary(checked)})")
     return status
 
 
@@ -155,7 +161,7 @@ def cmd_compile(args) -> int:
         if not compiled.python_source.endswith("\n"):
             sys.stdout.write("\n")
     else:
-        print(f"ok: {args.file} compiled ({_summary(checked)})")
+        print(f"ok: {_shown(args.file)} compiled ({_summary(checked)})")
     return 0
 
 
@@ -188,7 +194,7 @@ def cmd_test(args) -> int:
             if r.passed:
                 passed += 1
                 if not args.quiet:
-                    print(f"PASS {path}: {r.title}")
+                    print(f"PASS {_shown(path)}: {r.title}")
             else:
                 failed += 1
                 status = 1

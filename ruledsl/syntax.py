@@ -26,7 +26,10 @@ from .errors import DslSyntaxError, Span
 from .parse_errors import describe_unexpected_token
 from .units import UnitError, parse_unit
 
-__all__ = ["KEYWORDS", "MAX_BYTES", "MAX_DEPTH", "MAX_LINE", "build_parser", "get_parser", "parse_file", "parse_text"]
+__all__ = [
+    "KEYWORDS", "MAX_BYTES", "MAX_DEPTH", "MAX_LINE", "build_parser", "get_parser", "parse_bytes", "parse_file",
+    "parse_text", "printable_path",
+]
 
 GRAMMAR_PATH = Path(__file__).with_name("grammar.lark")
 MAX_DEPTH = 64  # nesting of expressions; deeper trees would overflow later recursive stages
@@ -128,10 +131,13 @@ def get_parser() -> Lark:
 # ------------------------------------------------------------------------------------ entry points
 def parse_file(path) -> ast.Ruleset:
     """Read ``path`` as bytes and parse it; every failure is a DslSyntaxError naming the file."""
-    name = os.fspath(path)
+    raw = os.fspath(path)
+    if isinstance(raw, bytes):
+        raw = os.fsdecode(raw)
+    name = printable_path(raw)
     where = Span(file=name)
     try:
-        p = Path(name)
+        p = Path(raw)
         if p.is_dir():
             raise DslSyntaxError("is a directory, not a rule file", where)
         if p.exists() and not p.is_file():
@@ -151,6 +157,11 @@ def parse_file(path) -> ast.Ruleset:
     except OSError as exc:
         raise DslSyntaxError(f"cannot read the file: {exc.strerror or exc}", where) from None
     return parse_bytes(data, name)
+
+
+def printable_path(path: str) -> str:
+    """``path`` as text any terminal can print: undecodable bytes of a file name become U+FFFD."""
+    return path.encode("utf-8", "surrogateescape").decode("utf-8", "replace")
 
 
 def parse_bytes(data: bytes, file: str = "<input>") -> ast.Ruleset:

@@ -129,3 +129,25 @@ def test_devices_and_pipes_are_not_read(tmp_path):
     os.mkfifo(fifo)  # opening it would block until a writer comes
     assert_clean_error(fifo, None, None, "is not a regular file")
     assert_clean_error(Path("/dev/zero"), None, None, "is not a regular file")  # reading it would never end
+
+
+def test_file_names_that_are_not_utf8_print_without_a_traceback(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    good = os.fsdecode(bytes(tmp_path) + b"/\xfdgood.rules")
+    Path(good).write_text(VALID, encoding="utf-8")
+    bad = os.fsdecode(bytes(tmp_path) + b"/\xfebad.rules")
+    Path(bad).write_text(HEADER + "phase a initial:\n    -> b after 1 s\n", encoding="utf-8")
+    env = {**os.environ, "PYTHONIOENCODING": "utf-8:strict", "LC_ALL": "C.UTF-8"}
+    repo = Path(__file__).resolve().parents[2]
+    for cmd in (["check"], ["test"], ["compile"]):
+        args = [sys.executable, "-m", "ruledsl.cli", *cmd, "--plant", PLANT, good]
+        if cmd != ["compile"]:
+            args.append(bad)
+        res = subprocess.run(args, capture_output=True, env=env, cwd=repo, check=False, timeout=120)
+        out, err = res.stdout.decode("utf-8"), res.stderr.decode("utf-8")
+        assert "Traceback" not in out + err, err
+        assert res.returncode == (0 if cmd == ["compile"] else 1), err
+        assert "\ufffdgood.rules" in out
