@@ -181,6 +181,10 @@ def compare(ruleset: str, machines: Sequence[str], out_dir: str | os.PathLike, *
     models: dict[str, Any] = {}
     for label, ref in zip(labels, machines):  # a misspelt machine or field stops before any run
         models[label], _site = load_configs(spec, ref, site, dict(sets or {}))
+    if runner == DEFAULT_RUNNER:  # and so do a broken rule file and a misspelt param
+        from .runsetup import load_ruleset, resolve_params
+
+        resolve_params(load_ruleset(ruleset, spec), dict(params or {}))
     summaries: dict[str, dict[str, Any] | None] = {}
     refs = dict(zip(labels, machines))
     for label, ref in zip(labels, machines):

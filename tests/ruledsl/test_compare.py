@@ -132,3 +132,15 @@ def test_draw_comparison_writes_both_figures(tmp_path):
     assert [p.name for p in paths] == ["load_duty_compare.png", "engine_speed_hist.png"]
     for p in paths:
         assert p.read_bytes()[:4] == b"\x89PNG" and p.stat().st_size > 5000
+
+
+def test_a_misspelt_param_or_a_broken_ruleset_stops_before_any_run(tmp_path):
+    from ruledsl.errors import CheckError
+
+    with pytest.raises(ConfigError, match="psuh"):
+        run_compare(tmp_path, ["toy", "toy-heavy"], params={"psuh": "0.5"})
+    rules = write_rules(tmp_path)
+    rules.write_text(rules.read_text().replace("at_goal", "at_gaol"))
+    with pytest.raises(CheckError, match="at_gaol"):
+        compare(str(rules), ["toy", "toy-heavy"], tmp_path / "cmp", plant=TOY)
+    assert not (tmp_path / "cmp").exists()
