@@ -157,6 +157,11 @@ class Plan(BaseModel):
                     raise ValueError(f"field 'random.{name}': {exc}") from None
                 if name in self.grid:
                     raise ValueError(f"field 'random.{name}': axis {name!r} is in both [grid] and [random]")
+                d = self.random.axes[name]
+                if name in FIXED_AXES and d.dist != "choice":
+                    raise ValueError(f"field 'random.{name}': the axis {name!r} takes dist = \"choice\"")
+                if name == "seed" and not all(isinstance(v, int) and not isinstance(v, bool) for v in d.values):
+                    raise ValueError("field 'random.seed': the axis 'seed' takes integers")
         return self
 
     @property

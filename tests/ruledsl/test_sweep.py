@@ -127,6 +127,8 @@ def test_a_plan_without_axes_is_one_run():
         ('[random]\nsamples = 4\n"param.x" = { dist = "gauss", mean = 2, std = 1 }\n', "field 'random.param.x.dist'"),
         ('[random]\nsamples = 4\n"param.x" = 3\n', "field 'random.param.x': a random axis is a table"),
         ('[random]\nsamples = 0\n', "field 'random.samples'"),
+        ('[random]\nsamples = 2\nmachine = { dist = "uniform", low = 0, high = 1 }\n',
+         "field 'random.machine': the axis 'machine' takes dist = \"choice\""),
         ('[grid]\nmachine = ["toy"]\n[random]\nsamples = 2\nmachine = { dist = "choice", values = ["toy"] }\n',
          "in both [grid] and [random]"),
     ],
