@@ -26,6 +26,7 @@ _KEYWORDS = (
 _EXPR_START = {"NUMBER", "NAME", "LPAR", "MINUS", "NOT", "TRUE", "FALSE"}
 _OPERATORS = {"PLUS", "MINUS", "STAR", "SLASH", "COMP_OP", "AND", "OR"}
 _STATEMENTS = {"PARAM", "LET", "PHASE", "EXAMPLE", "ALLOW", "RULESET"}
+_STATEMENT_WORDS = ("ruleset", "allow", "param", "let", "phase", "rule", "example", "given", "expect", "for")
 _ORDER = ["_INDENT", "COLON", "EQ", "MULEQ", "ADDEQ", "ARROW", "COMMA", "RPAR", "LPAR", "NAME", "NUMBER", "STRING"]
 
 
@@ -147,6 +148,16 @@ def describe_unexpected_token(exc, lines: list[str]) -> tuple[str, int | None, i
     else:
         found = describe_terminal(tok.type, str(tok))
     specific = _context(stack, expected, tok.type)
+    prev = stack[-1] if stack else None
+    if (specific is None and isinstance(prev, Token) and prev.type == "NAME" and expected
+            and expected <= {"EQ", "MULEQ", "ADDEQ"}):
+        # `raram x = 1`, `phas fill:`: a misspelt keyword read as the channel of an assignment
+        import difflib
+
+        close = difflib.get_close_matches(str(prev), _STATEMENT_WORDS, n=1, cutoff=0.6)
+        if close:
+            line, col, width = prev.line, prev.column, len(str(prev))
+            return f"unknown statement '{prev}' (did you mean '{close[0]}'?)", line, col, width
     if tok.type == "_INDENT":
         msg = "unexpected indentation"
         if specific:

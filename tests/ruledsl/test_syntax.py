@@ -207,6 +207,8 @@ def test_calls_and_their_shapes():
         ('ruleset "x"\nparam p 1\n', "unexpected number '1'; expected '='", 2, 9),
         ('ruleset "x"\nphase a initial:\n    rule r:\n    throttle = 1\n', "expected an indented block", 4, 5),
         ('ruleset "x"\nthrottle = (1) if x\n', "expected an operator, 'ramp', 'while' or end of line", 2, 16),
+        ('ruleset "x"\nraram slope_band = 5 deg\n', "unknown statement 'raram' (did you mean 'param'?)", 2, 1),
+        ('ruleset "x"\nphas fill initial:\n', "unknown statement 'phas' (did you mean 'phase'?)", 2, 1),
     ],
 )
 def test_syntax_errors_are_readable_and_located(text, message, line, column):
