@@ -48,6 +48,7 @@ class Progress:
         self.enabled = self.stream.isatty() if enabled is None else enabled
         self.t0 = time.monotonic()
         self.start_done: int | None = None
+        self._width_last = 0
 
     @staticmethod
     def eta_text(seconds: float | None) -> str:
@@ -71,7 +72,8 @@ class Progress:
         text = self.line(done, failed, total)
         if self.enabled:
             end = "\n" if done >= total else ""
-            self.stream.write("\r" + text + end)
+            padded, self._width_last = text.ljust(self._width_last), len(text)  # wipe a longer line
+            self.stream.write("\r" + padded + end)
             self.stream.flush()
 
 
@@ -130,7 +132,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 def register(sub) -> None:
     p = sub.add_parser("compare", help="run the same rules on several machines and compare the KPIs",
-                       description="Run one ruleset unchanged on every --machine and compare them.")
+                       description="Run one ruleset unchanged on every --machine and compare them.",
+                       epilog="Writes comparison.json, comparison.md, figures and runs/<machine>/ (docs/studies.md).")
     p.add_argument("ruleset", nargs="?", metavar="RULESET", help="rule file (default: the shipped short loading cycle)")
     p.add_argument("--machine", action="append", metavar="NAME|FILE", help="a machine; give two or more")
     p.add_argument("--plant", default="lumped", help="plant name (default: lumped)")
@@ -146,7 +149,8 @@ def register(sub) -> None:
     p.set_defaults(func=_cmd_compare)
 
     s = sub.add_parser("sweep", help="run a plan of many runs (grid and Monte Carlo), resumable",
-                       description="Run every point of a plan file; rerunning the same command resumes.")
+                       description="Run every point of a plan file; rerunning the same command resumes.",
+                       epilog="Plan files, the results table and Dask: docs/studies.md.")
     s.add_argument("ruleset", nargs="?", metavar="RULESET", help="rule file (default: the shipped short loading cycle)")
     s.add_argument("--plan", required=True, metavar="PLAN.toml", help="the plan: [grid] and/or [random] axes")
     s.add_argument("--out", required=True, metavar="DIR", help="results directory (resumed when it exists)")
