@@ -2,8 +2,8 @@
 
 ``compile_ruleset(checked)`` writes, for every phase, a function
 
-    scalar: _ph<k>(g, P, st, t, dt, tip, trans) -> target index | (outputs dict, lets tuple)
-    numpy:  _ph<k>(g, P, S,  t, dt, tip, trans) -> (target array | None, channels tuple)
+    scalar: ph_<phase>(g, P, st, t, dt, tip, trans) -> target index | (outputs dict, lets tuple)
+    numpy:  ph_<phase>(g, P, S,  t, dt, tip, trans) -> (target array | None, channels tuple)
 
 where ``g`` maps signal names to values (floats, or arrays for a batch), ``P`` holds the param
 values (read at run time, so a sweep never recompiles), ``st``/``S`` is the state vector (see
@@ -228,7 +228,7 @@ class _Gen:
                 head.append(f"p_{name} = P[{self.param_names.index(name)!r}]")
         st = "S" if numpy else "st"
         body = "\n    ".join(head + em.lines)
-        return f"def _ph{k}(g, P, {st}, t, dt, tip, trans):\n    {body}\n"
+        return f"def ph_{self.phase_names[k]}(g, P, {st}, t, dt, tip, trans):\n    {body}\n"
 
     def channel(self, em: Emitter, phase: ast.Phase, ci: int, numpy: bool) -> str:
         ch = self.channels[ci]
@@ -312,7 +312,8 @@ class _Gen:
 
     def module(self, numpy: bool) -> str:
         parts = [self.phase_function(k, numpy) for k in range(len(self.rs.phases))]
-        return "\n\n".join(parts) + f"\n\nPHASES = ({''.join(f'_ph{k}, ' for k in range(len(parts)))})\n"
+        names = "".join(f"ph_{name}, " for name in self.phase_names)  # validated identifiers
+        return "\n\n".join(parts) + f"\n\nPHASES = ({names})\n"
 
 
 def _nand(parts: list[str]) -> str:

@@ -133,8 +133,8 @@ def test_step_with_x0_equal_x1_after_overriding_a_param_names_it():
 
 def test_source_is_kept_and_compiled_once_per_phase():
     c = compile_text(ONE_PHASE.format(body="    throttle = 0.3"))
-    assert "def _ph0(g, P, st, t, dt, tip, trans):" in c.python_source
-    assert "def _ph1(" in c.numpy_source and "_where" in c.numpy_source
+    assert "def ph_work(g, P, st, t, dt, tip, trans):" in c.python_source
+    assert "def ph_done(" in c.numpy_source and "_where" in c.numpy_source
     assert len(c.scalar_phases) == len(c.numpy_phases) == 2
     assert c.phases == ("work", "done") and c.initial == "work" and c.final_phases == ("done",)
     assert c.channels == ("throttle", "brake", "steer", "lift", "tilt", "gear")
