@@ -167,8 +167,11 @@ def compare(ruleset: str, machines: Sequence[str], out_dir: str | os.PathLike, *
             site: str | None = None, cycles: int = 1, params: Mapping[str, Any] | None = None,
             sets: Mapping[str, str] | None = None, seed: int = 0, rate: float | None = None,
             plant_options: Mapping[str, Any] | None = None, figures: bool = True,
-            runner: str = DEFAULT_RUNNER, log=None) -> list[dict[str, Any]]:
-    """Run ``ruleset`` on every machine and write the comparison; return comparison.json's list."""
+            run_figures: bool | None = None, runner: str = DEFAULT_RUNNER, log=None) -> list[dict[str, Any]]:
+    """Run ``ruleset`` on every machine and write the comparison; return comparison.json's list.
+
+    ``figures`` draws the comparison figures; ``run_figures`` (default: the same) each run's own.
+    """
     import pandas as pd
 
     if len(machines) < 2:
@@ -194,7 +197,7 @@ def compare(ruleset: str, machines: Sequence[str], out_dir: str | os.PathLike, *
             run_id=label, ruleset=str(ruleset), plant=plant, machine=ref, site=site, seed=seed,
             cycles=cycles, rate=rate, params=dict(params or {}), sets=dict(sets or {}),
             plant_options=options, out_dir=str(out / "runs" / label), keep_timeseries=True,
-            figures=figures, runner=runner,
+            figures=figures if run_figures is None else run_figures, runner=runner,
         )
         result = execute(task)
         summaries[label] = result["summary"] or {"completed": False, "failure": result["error"]}

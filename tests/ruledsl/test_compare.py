@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -144,3 +145,19 @@ def test_a_misspelt_param_or_a_broken_ruleset_stops_before_any_run(tmp_path):
     with pytest.raises(CheckError, match="at_gaol"):
         compare(str(rules), ["toy", "toy-heavy"], tmp_path / "cmp", plant=TOY)
     assert not (tmp_path / "cmp").exists()
+
+
+def test_the_lumped_wheel_loader_compares_its_converters_with_the_load_duty_figure(tmp_path):
+    # The real plant and ruleset, end to end through PlantSpec.compare_figures.  The physics the
+    # paper reports: a "weaker" converter (higher capacity factor K) absorbs a given torque only at
+    # a higher pump speed, so the same rules run the engine faster on average.
+    ruleset = Path(__file__).resolve().parents[2] / "rulesets" / "short_loading_cycle.rules"
+    listing = compare(str(ruleset), ["medium", "medium-weak-converter"], tmp_path, plant="lumped",
+                      run_figures=False)
+    strong, weak = listing
+    assert strong["completed"] and weak["completed"], (strong["failure"], weak["failure"])
+    assert weak["mean_engine_speed_rpm"] > strong["mean_engine_speed_rpm"]
+    for name in ("load_duty_compare.png", "engine_speed_hist.png", "kpi_bars.png"):
+        assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"
+    md = (tmp_path / "comparison.md").read_text()
+    assert "| mean_engine_speed_rpm |" in md and "medium-weak-converter vs medium" in md
