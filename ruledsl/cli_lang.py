@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .errors import PlantError, RuledslError
+from .errors import PlantError, RuledslError, UsageError
 
 __all__ = ["check_file", "load_spec", "register"]
 
@@ -68,8 +68,16 @@ def _plant_arg(p: argparse.ArgumentParser) -> None:
 # ------------------------------------------------------------------------------------ helpers
 def load_spec(plant: str):
     """The PlantSpec of the plant registered as ``plant`` (its class attribute ``spec``)."""
-    from .plant import PlantSpec, load_plant
+    from .plant import PlantSpec, load_plant, plant_names
 
+    if ":" not in plant and plant not in plant_names():
+        # a name nobody registered is a mistake on the command line (exit 2), not in the files
+        import difflib
+
+        known = plant_names()
+        close = difflib.get_close_matches(plant, known, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise UsageError(f"unknown plant {plant!r}{hint}; known plants: {', '.join(known) or 'none installed'}")
     try:
         factory = load_plant(plant)
     except RuledslError:
