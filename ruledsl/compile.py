@@ -13,6 +13,18 @@ once, evaluate the lets (top level, then the phase's, in dependency order), then
 the transitions in written order (the scalar function returns the index of the first that fires),
 then every channel: ``base * prod(*=) + sum(+=)``, the first active override, clamp.
 
+Details the language page leaves open, as implemented here:
+
+* ``latch``, ``held`` and ``integral`` are evaluated on every step of their phase, even inside
+  an ``and``/``or`` or an inactive ``while`` (no short-circuit can skip a timer); state written in
+  top-level lets is reset on every phase entry, like the phase's own.
+* ``integral(x)`` adds ``x * dt`` with the step's current ``x``; ``held(c, T)`` starts its clock
+  at the first step ``c`` is seen true; ``after T`` and ``held`` compare times with 1 ns slack.
+* A ramped override follows the channel's final value while it is not the active override, so
+  when it takes over it starts from where the channel was.
+* ``x1 == x0`` in a STEP whose bounds depend on signals is a hard switch at ``x0`` at run time
+  (bounds known before the run are checked when the operator is built).
+
 The source of both is kept (``python_source``, ``numpy_source``) for ``ruledsl compile --show``;
 each is ``compile()``d once.  The runtime that calls these functions is :mod:`ruledsl.operator`.
 """
