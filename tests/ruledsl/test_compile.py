@@ -153,3 +153,18 @@ def test_each_signal_is_read_once_per_step():
 
     c.operator().step(0.0, Counting(signals(wheel_slip=0.1)))
     assert Counting.reads == 2  # wheel_slip and bucket_dumped (the transition)
+
+
+def test_generated_source_is_the_same_in_every_process():
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    code = ("import hashlib, ruledsl; from plants.contract import wheel_loader_spec; "
+            "c = ruledsl.load('tests/ruledsl/data/bucket_fill.rules', plant=wheel_loader_spec('l', 0.02)); "
+            "print(hashlib.sha256((c.python_source + c.numpy_source).encode()).hexdigest())")
+    out = {subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True, text=True, check=True,
+                          env={**os.environ, "PYTHONHASHSEED": seed}).stdout for seed in ("1", "2")}
+    assert len(out) == 1
