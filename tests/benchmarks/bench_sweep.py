@@ -102,6 +102,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workload", choices=("lumped", "toy"), default="lumped")
     ap.add_argument("--runs", type=int, default=8)
     ap.add_argument("--no-dask", action="store_true")
+    ap.add_argument("--repeat", type=int, default=1, help="trials per variant, taking turns; the fastest is shown")
     ap.add_argument("--json", default=str(ROOT / "tests" / "benchmarks" / "results" / "bench_sweep.json"))
     args = ap.parse_args(argv)
 
@@ -112,20 +113,25 @@ def main(argv: list[str] | None = None) -> int:
     text, ruleset = workload(args.workload, args.runs, tmp)
     plan = parse_plan(text)
     load_before = os.getloadavg()
-    res: dict[str, dict] = {"plain": plain_loop(plan, ruleset, tmp / "plain")}
-    for n in (1, 2):
-        with local_pool(n, preload=(plant_module(plan.plant) or "",)) as handle:
-            res[f"pool-{n}"] = swept(plan, ruleset, tmp / f"pool-{n}", handle)
-    if not args.no_dask:
-        from distributed import LocalCluster
+    trials: dict[str, list[dict]] = {}
+    for rep in range(args.repeat):  # the variants take turns, so a burst of other jobs hits them all
+        trials.setdefault("plain", []).append(plain_loop(plan, ruleset, tmp / f"plain-{rep}"))
+        for n in (1, 2):
+            with local_pool(n, preload=(plant_module(plan.plant) or "",)) as handle:
+                trials.setdefault(f"pool-{n}", []).append(swept(plan, ruleset, tmp / f"pool-{n}-{rep}", handle))
+        if not args.no_dask:
+            from distributed import LocalCluster
 
-        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
-                          host="127.0.0.1") as cluster, dask_executor(cluster.scheduler_address) as handle:
-            res["dask-2"] = swept(plan, ruleset, tmp / "dask-2", handle)
+            with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                              host="127.0.0.1") as cluster, dask_executor(cluster.scheduler_address) as handle:
+                trials.setdefault("dask-2", []).append(swept(plan, ruleset, tmp / f"dask-2-{rep}", handle))
+    # the least disturbed trial of each variant (shortest wall time); all trials go to the JSON
+    res = {name: dict(min(ts, key=lambda r: r["wall_s"]), trials_wall_s=[t["wall_s"] for t in ts])
+           for name, ts in trials.items()}
 
     plain = res["plain"]["wall_s"]
     print(f"sweep benchmark: workload {args.workload}, {args.runs} runs, {os.cpu_count()} cores, "
-          f"load average before {load_before[0]:.2f}")
+          f"load average before {load_before[0]:.2f}, fastest of {args.repeat} trial(s) per variant")
     print(f"mean run time in the plain loop: {res['plain']['run_time_s'] / args.runs:.3f} s")
     print(f"{'variant':8} {'wall s':>8} {'runs/min':>9} {'speed-up':>9} {'1st result s':>13} "
           f"{'steady runs/min':>16} {'steady speed-up':>16} {'failed':>7} {'handling %':>11}")
@@ -163,7 +169,8 @@ def main(argv: list[str] | None = None) -> int:
         res["pool-1"]["steady_overhead"] = steady_over
         print(f"pool-1 against the plain loop after the first result: {100 * steady_over:+.1f} % per run "
               "(scheduling and result handling)")
-    out = {"workload": args.workload, "runs": args.runs, "cores": os.cpu_count(), "load_before": load_before,
+    out = {"workload": args.workload, "runs": args.runs, "repeat": args.repeat, "cores": os.cpu_count(),
+           "load_before": load_before, "load_after": os.getloadavg(),
            "results": res, "pool1_overhead": overhead}
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps(out, indent=2))
