@@ -25,6 +25,7 @@ import difflib
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
+from operator import index as operator_index
 
 import numpy as np
 
@@ -170,7 +171,11 @@ class CompiledRuleset:
 
     def batch(self, n: int, params: Mapping[str, float | np.ndarray] | None = None) -> BatchOperator:
         """``n`` operators; a param may be one number for all or an array of ``n`` values."""
-        if not isinstance(n, int) or n < 1:
+        try:
+            n = operator_index(n)
+        except TypeError:
+            raise ConfigError(f"a batch needs a whole number of operators, got {n!r}") from None
+        if n < 1:
             raise ConfigError(f"a batch needs n >= 1 operators, got {n!r}")
         params = dict(params or {})
         self._check_names(params)
