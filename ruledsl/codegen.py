@@ -30,6 +30,7 @@ IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 # Tolerance of time comparisons (``after T``, ``held(c, T)``): t is k*h in floats, so elapsed times
 # may miss T by an ulp; 1 ns is far below any operator rate.
 TIME_EPS = 1e-9
+_NUMBER = re.compile(r"-?[0-9][0-9.e+-]*\Z")  # what num() writes for a finite float
 PREFIX = {"signal": "s_", "param": "p_", "value": "v_"}
 
 
@@ -160,6 +161,14 @@ class Emitter:
     def emit(self, line: str) -> None:
         self.lines.append(line)
 
+    def keep(self, var: str, text: str) -> str:
+        """``text`` itself if it is a plain name or number (read it again for free), else ``var``
+        assigned from it once."""
+        if IDENT.match(text) or _NUMBER.match(text):
+            return text
+        self.emit(f"{var} = {text}")
+        return var
+
     def slot(self, i: int) -> str:
         """The text of state slot ``i``.
 
@@ -254,8 +263,8 @@ class Emitter:
         """Inline STEP/STEP5 with exactly the float operations of :mod:`ruledsl.blends`."""
         x, x0, h0, x1, h1 = (self.expr(a) for a in (e.x, e.x0, e.h0, e.x1, e.h1))
         tx, ta, tw, td, tv = (self.tmp(s) for s in ("x", "a", "w", "d", "b"))
-        self.emit(f"{tx} = {x}")
-        self.emit(f"{ta} = {x0}")
+        tx = self.keep(tx, x)
+        ta = self.keep(ta, x0)
         self.emit(f"{tw} = {x1} - {ta}")
         static = is_static(e.x0, self.kinds) and is_static(e.x1, self.kinds)
         if e.kind == "step5":
@@ -310,7 +319,7 @@ class Emitter:
         lim = num(float(dur.value) - TIME_EPS) if isinstance(dur, ast.Num) else f"({self.expr(dur)} - {num(TIME_EPS)})"
         i = self.slots.get(e, "held", float("inf"))
         tc, ts, v = self.tmp("c"), self.tmp("s"), self.tmp("h")
-        self.emit(f"{tc} = {c}")
+        tc = self.keep(tc, c)
         if self.np:
             self.emit(f"{ts} = _where({tc}, _min({self.slot(i)}, t), _INF)")
             self.emit(f"{v} = _land({tc}, (t - {ts}) >= {lim})")
@@ -323,7 +332,7 @@ class Emitter:
     def ramp(self, target: str, rate: ast.Expr, slot: int) -> str:
         """Rate-limit ``target`` by ``rate`` per second, from the value held in ``slot``."""
         tx, tr, tl, tdd, tv = (self.tmp(s) for s in ("x", "r", "m", "e", "v"))
-        self.emit(f"{tx} = {target}")
+        tx = self.keep(tx, target)
         self.emit(f"{tr} = {self.slot(slot)}")
         self.emit(f"{tl} = {self.expr(rate)} * dt")
         self.emit(f"{tdd} = {tx} - {tr}")
