@@ -2,11 +2,12 @@
 
 ``compile_ruleset(checked)`` writes, for every phase, a function
 
-    scalar: ph_<phase>(g, P, st, t, dt, tip, trans) -> target index | (outputs dict, lets tuple)
+    scalar: ph_<phase>(g, st, t, dt, tip, trans) -> target index | (outputs dict, lets tuple)
     numpy:  ph_<phase>(g, P, S,  t, dt, tip, trans) -> (target array | None, channels tuple)
 
 where ``g`` maps signal names to values (floats, or arrays for a batch), ``P`` holds the param
-values (read at run time, so a sweep never recompiles), ``st``/``S`` is the state vector (see
+values (read at run time, so a sweep never recompiles; the scalar functions get theirs from the
+factory ``make(P)`` that each operator calls once), ``st``/``S`` is the state vector (see
 :class:`ruledsl.codegen.Slots`), ``tip`` is ``time_in_phase`` and ``trans`` says whether to check
 the phase's transitions.  The body follows the language's step order: read each used signal
 once, evaluate the lets (top level, then the phase's, in dependency order), then, if ``trans``,
@@ -124,6 +125,7 @@ class _Gen:
         self.read: set[str] = set()
         self.phase_signals: list[tuple[str, ...]] = []
         self.phase_slots: list[tuple[int, ...]] = []  # numpy: the state slots each phase uses
+        self.params_used: set[str] = set()  # scalar: the params some phase reads
 
     def _needed_lets(self, phase: ast.Phase, lets: list[ast.Let]) -> list[ast.Let]:
         """``lets`` without those that nothing in the phase reads and that carry no state."""
@@ -236,11 +238,14 @@ class _Gen:
         for kind, name in sorted(em.used):
             if kind == "signal":
                 head.append(f"s_{name} = g[{name!r}]")
-            elif kind == "param":
+            elif kind == "param" and numpy:
                 head.append(f"p_{name} = P[{self.param_names.index(name)!r}]")
-        st = "S" if numpy else "st"
+            elif kind == "param":
+                self.params_used.add(name)  # bound once per operator by make(P)
         body = "\n    ".join(head + em.lines)
-        return f"def ph_{self.phase_names[k]}(g, P, {st}, t, dt, tip, trans):\n    {body}\n"
+        if numpy:
+            return f"def ph_{self.phase_names[k]}(g, P, S, t, dt, tip, trans):\n    {body}\n"
+        return f"def ph_{self.phase_names[k]}(g, st, t, dt, tip, trans):\n    {body}\n"
 
     def channel(self, em: Emitter, phase: ast.Phase, ci: int, numpy: bool) -> str:
         ch = self.channels[ci]
@@ -323,9 +328,20 @@ class _Gen:
         return v
 
     def module(self, numpy: bool) -> str:
+        """The source of one dialect.
+
+        numpy: the phase functions and ``PHASES``, their tuple.  scalar: ``make(P)``, which binds
+        the param values to local names once and returns the tuple of phase functions reading
+        them as closure variables (no per-step lookups; each operator calls ``make`` with its
+        own values, the code itself is compiled once).
+        """
         parts = [self.phase_function(k, numpy) for k in range(len(self.rs.phases))]
         names = "".join(f"ph_{name}, " for name in self.phase_names)  # validated identifiers
-        return "\n\n".join(parts) + f"\n\nPHASES = ({names})\n"
+        if numpy:
+            return "\n\n".join(parts) + f"\n\nPHASES = ({names})\n"
+        binds = [f"    p_{n} = P[{i!r}]\n" for i, n in enumerate(self.param_names) if n in self.params_used]
+        inner = "\n".join("".join(f"    {line}\n" if line else "\n" for line in part.splitlines()) for part in parts)
+        return f"def make(P):\n{''.join(binds)}\n{inner}\n    return ({names})\n"
 
 
 def _nand(parts: list[str]) -> str:
@@ -360,7 +376,7 @@ def _namespace(gen: _Gen, numpy: bool) -> dict:
 def _build(source: str, gen: _Gen, numpy: bool, label: str) -> tuple:
     ns = _namespace(gen, numpy)
     exec(compile(source, label, "exec"), ns)  # noqa: S102 - source built only from validated parts
-    return ns["PHASES"]
+    return ns["PHASES"] if numpy else ns["make"]
 
 
 def compile_ruleset(checked: ast.CheckedRuleset, *, only_rule: tuple[str, str] | None = None) -> CompiledRuleset:
@@ -383,7 +399,7 @@ def compile_ruleset(checked: ast.CheckedRuleset, *, only_rule: tuple[str, str] |
         checked=checked,
         python_source=py_src,
         numpy_source=np_src,
-        scalar_phases=_build(py_src, gen, False, f"<ruledsl {label}>"),
+        scalar_factory=_build(py_src, gen, False, f"<ruledsl {label}>"),
         numpy_phases=_build(np_src, np_gen, True, f"<ruledsl numpy {label}>"),
         slot_init=tuple(gen.slots.init),
         slot_kind=tuple(gen.slots.kind),

@@ -43,7 +43,7 @@ class CompiledRuleset:
     checked: ast.CheckedRuleset
     python_source: str
     numpy_source: str
-    scalar_phases: tuple
+    scalar_factory: object  # make(P) -> the scalar phase functions with those param values
     numpy_phases: tuple
     slot_init: tuple
     slot_kind: tuple
@@ -218,7 +218,7 @@ class Operator:
     def __init__(self, compiled: CompiledRuleset, P: list[float]):
         self.compiled = compiled
         self._P = P
-        self._fns = compiled.scalar_phases
+        self._fns = compiled.scalar_factory(P)
         self._init = list(compiled.slot_init)
         self._nprev = len(compiled.inputs)
         self._from_prev = compiled.from_prev
@@ -233,7 +233,7 @@ class Operator:
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
-        self._fns = self.compiled.scalar_phases
+        self._fns = self.compiled.scalar_factory(self._P)
 
     def reset(self) -> None:
         """Back to the initial phase with fresh state (levers at neutral)."""
@@ -278,10 +278,10 @@ class Operator:
                 raise RunError(f"operator time went backwards: t = {t!r} after {tp!r}")
         self._t_prev = t
         try:
-            r = self._fns[self._ph](signals, self._P, self._st, t, dt, t - self._t_entry, True)
+            r = self._fns[self._ph](signals, self._st, t, dt, t - self._t_entry, True)
             if r.__class__ is int:
                 self._enter(r, t)
-                r = self._fns[r](signals, self._P, self._st, t, 0.0, 0.0, False)
+                r = self._fns[r](signals, self._st, t, 0.0, 0.0, False)
         except KeyError as exc:
             raise _signal_error(exc) from None
         except TypeError as exc:
@@ -301,8 +301,8 @@ class Operator:
         fn = self._fns[self._ph]
         tip = t - self._t_entry
         try:
-            probe = fn(signals, self._P, list(self._st), t, dt, tip, True)
-            r = fn(signals, self._P, self._st, t, dt, tip, False)
+            probe = fn(signals, list(self._st), t, dt, tip, True)
+            r = fn(signals, self._st, t, dt, tip, False)
         except KeyError as exc:
             raise _signal_error(exc) from None
         self._last = r

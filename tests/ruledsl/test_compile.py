@@ -99,11 +99,11 @@ def test_every_channel_is_returned():
 def test_params_are_read_at_run_time_not_baked_in():
     c = compile_text('param k = 0.123456789\n' + ONE_PHASE.format(body="    throttle = k"))
     assert "0.123456789" not in c.python_source and "0.123456789" not in c.numpy_source
-    fns = c.scalar_phases
+    make = c.scalar_factory
     assert c.operator().step(0.0, signals())["throttle"] == 0.123456789
     assert c.operator({"k": 0.5}).step(0.0, signals())["throttle"] == 0.5
     assert c.with_params({"k": 0.25}).operator().step(0.0, signals())["throttle"] == 0.25
-    assert c.scalar_phases is fns and c.with_params({"k": 0.25}).scalar_phases is fns
+    assert c.with_params({"k": 0.25}).scalar_factory is make  # the same compiled code
 
 
 def test_params_carry_units_and_si_defaults():
@@ -133,9 +133,9 @@ def test_step_with_x0_equal_x1_after_overriding_a_param_names_it():
 
 def test_source_is_kept_and_compiled_once_per_phase():
     c = compile_text(ONE_PHASE.format(body="    throttle = 0.3"))
-    assert "def ph_work(g, P, st, t, dt, tip, trans):" in c.python_source
+    assert "def ph_work(g, st, t, dt, tip, trans):" in c.python_source and "def make(P):" in c.python_source
     assert "def ph_done(" in c.numpy_source and "_where" in c.numpy_source
-    assert len(c.scalar_phases) == len(c.numpy_phases) == 2
+    assert len(c.scalar_factory([])) == len(c.numpy_phases) == 2
     assert c.phases == ("work", "done") and c.initial == "work" and c.final_phases == ("done",)
     assert c.channels == ("throttle", "brake", "steer", "lift", "tilt", "gear")
 
