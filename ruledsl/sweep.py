@@ -45,7 +45,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from .errors import ConfigError, Span
+from .errors import ConfigError, RunError, Span
 from .sweep_store import ResultStore, _atomic_write, summary_columns
 
 __all__ = [
@@ -422,7 +422,7 @@ def run_sweep(plan: Plan, ruleset: str | os.PathLike, out_dir: str | os.PathLike
     ``progress(done, failed, total)`` is called after every run.  At most twice as many runs as
     workers are in flight, so Ctrl-C stops quickly; on any exit the table is written.
     """
-    from concurrent.futures import FIRST_COMPLETED, BrokenExecutor, wait
+    from concurrent.futures import FIRST_COMPLETED, BrokenExecutor, CancelledError, wait
 
     from .executors import execute, failed_result
 
@@ -441,6 +441,7 @@ def run_sweep(plan: Plan, ruleset: str | os.PathLike, out_dir: str | os.PathLike
     if progress:
         progress(report.skipped, failed_before, report.total)
     suspects: set[str] = set()  # in flight when a worker process died: rerun one at a time
+    restarts_idle = 0
 
     def record(task, result) -> None:
         t_handle = time.perf_counter()
@@ -469,7 +470,7 @@ def run_sweep(plan: Plan, ruleset: str | os.PathLike, out_dir: str | os.PathLike
             if not broken:
                 finished, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
                 for fut in finished:
-                    exc = None if fut.cancelled() else fut.exception()
+                    exc = CancelledError("the executor cancelled the run") if fut.cancelled() else fut.exception()
                     if isinstance(exc, BrokenExecutor) and executor_handle.restart is not None:
                         broken = True  # this and the other runs in flight are dealt with below
                         continue
@@ -481,6 +482,9 @@ def run_sweep(plan: Plan, ruleset: str | os.PathLike, out_dir: str | os.PathLike
             if broken:
                 # A worker process died (segfault, out-of-memory kill).  Alone in flight, the run is
                 # the cause; otherwise every run in flight is a suspect and reruns on its own.
+                restarts_idle = restarts_idle + 1 if not inflight else 0
+                if restarts_idle >= 3:  # the pool breaks before any run starts: it cannot work
+                    raise RunError(f"the {executor_handle.describe} keeps breaking before a run starts")
                 lost = list(inflight.values())
                 inflight.clear()
                 if len(lost) == 1 and lost[0].run_id in suspects:
