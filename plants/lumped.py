@@ -106,7 +106,9 @@ class _Aux:
         "a22",
         "ax",
         "beta",
+        "brake_cap",
         "depth",
+        "dtb",
         "edge_fwd",
         "edge_x",
         "edge_y",
@@ -118,12 +120,14 @@ class _Aux:
         "fz",
         "hinge_y",
         "hyd",
+        "j_w",
         "load_x",
         "load_y",
         "over_truck",
         "rear",
         "slip",
         "sr",
+        "t_b",
         "tau_e",
         "tau_h",
         "tau_p",
@@ -251,6 +255,8 @@ def derivatives(p: LumpedParams, x: list[float], u: tuple, want_aux: bool = Fals
     aux.a12 = -R * k_s * ds_dv / j_w
     aux.a21 = k_s * ds_da * R / mass
     aux.a22 = (k_s * ds_dv - dfrr - dfx_du) / mass
+    aux.t_b, aux.dtb, aux.j_w = t_b, dtb, j_w
+    aux.brake_cap = p.brake_max * brake if brake > 0.0 else 0.0
     if want_aux:
         aux.tau_e, aux.tau_p, aux.tau_h = tau_e, tau_p, tau_h
         aux.sr = w_turb / we if we > 1e-6 else 0.0
@@ -269,18 +275,36 @@ def derivatives(p: LumpedParams, x: list[float], u: tuple, want_aux: bool = Fals
 def imex_step(p: LumpedParams, x: list[float], u: tuple, h: float, known=None) -> list[float]:
     """One linearly implicit Euler sub-step: (wheel speed, ground speed) implicit, the rest explicit.
 
+    The service brake is Coulomb friction solved at the velocity level (as rigid-body engines do):
+    the step first asks which brake torque would hold the wheels at rest at its end; if that is
+    within the pedal's capacity the wheels stick (wheel speed exactly 0, no creep), otherwise the
+    brake slips at full capacity against that torque's direction.  The right-hand side's smooth
+    (tanh-regularised) brake is what the Radau reference integrates; here it is taken out again.
     ``known`` may pass ``derivatives(p, x, u)`` when the caller already has it (same state, same inputs).
     """
     dx, aux = known if known is not None else derivatives(p, x, u)
-    # (I - h A) d = h f  for the stiff pair
-    m11 = 1.0 - h * aux.a11
+    j_w = aux.j_w
+    # (I - h A) d = h f  for the stiff pair, without the brake
+    m11 = 1.0 - h * (aux.a11 + aux.dtb / j_w)
     m12 = -h * aux.a12
     m21 = -h * aux.a21
     m22 = 1.0 - h * aux.a22
-    f1, f2 = h * dx[2], h * dx[3]
-    det = m11 * m22 - m12 * m21
-    d1 = (f1 * m22 - m12 * f2) / det
-    d2 = (m11 * f2 - m21 * f1) / det
+    f1, f2 = h * (dx[2] + aux.t_b / j_w), h * dx[3]
+    cap = aux.brake_cap
+    if cap > 0.0:
+        # stick: the wheel speed ends at 0; the brake torque that takes is what row 1 leaves over
+        d1 = -x[2]
+        d2 = (f2 - m21 * d1) / m22
+        t_need = (f1 - m11 * d1 - m12 * d2) * j_w / h
+        if abs(t_need) > cap:  # slip at full capacity, opposing the motion it could not stop
+            f1 -= h * math.copysign(cap, t_need) / j_w
+            det = m11 * m22 - m12 * m21
+            d1 = (f1 * m22 - m12 * f2) / det
+            d2 = (m11 * f2 - m21 * f1) / det
+    else:
+        det = m11 * m22 - m12 * m21
+        d1 = (f1 * m22 - m12 * f2) / det
+        d2 = (m11 * f2 - m21 * f1) / det
     out = [xi + h * di for xi, di in zip(x, dx)]
     out[2] = x[2] + d1
     out[3] = x[3] + d2

@@ -14,8 +14,22 @@ from __future__ import annotations
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 __all__ = [
-    "Engine", "Converter", "Transmission", "Tyres", "Brakes", "Hydraulics", "Cylinder",
-    "Linkage", "Bucket", "Steering", "Chassis", "Machine", "Pile", "Truck", "Cycle", "Site",
+    "Brakes",
+    "Bucket",
+    "Chassis",
+    "Converter",
+    "Cycle",
+    "Cylinder",
+    "Engine",
+    "Hydraulics",
+    "Linkage",
+    "Machine",
+    "Pile",
+    "Site",
+    "Steering",
+    "Transmission",
+    "Truck",
+    "Tyres",
 ]
 
 
@@ -80,7 +94,7 @@ class Tyres(_Model):
 
 
 class Brakes(_Model):
-    max_torque_Nm: float = Field(120e3, gt=0)  # all wheels together at full pedal
+    max_torque_Nm: float = Field(180e3, gt=0)  # all wheels together at full pedal (1.5 x F1 stall torque)
 
 
 class Cylinder(_Model):
@@ -105,11 +119,11 @@ class Hydraulics(_Model):
 class Linkage(_Model):
     """Simplified lifting unit: lift arm about a frame pin, bucket about the arm tip."""
 
-    arm_pivot_x_m: float = Field(1.1, description="lift-arm pivot ahead of the front axle")
+    arm_pivot_x_m: float = Field(-0.8, description="lift-arm pivot ahead of the front axle (< 0: behind it)")
     arm_pivot_y_m: float = Field(2.0)
     arm_length_m: float = Field(3.0, gt=0)
     lift_angle_min_deg: float = -38.0
-    lift_angle_max_deg: float = 48.0
+    lift_angle_max_deg: float = 45.0
     bucket_angle_min_deg: float = -50.0  # dumped, relative to the arm-level pose
     bucket_angle_max_deg: float = 45.0  # rolled back
     breakout_force_N: float = Field(160e3, gt=0)
@@ -132,7 +146,7 @@ class Steering(_Model):
 class Chassis(_Model):
     operating_mass_kg: float = Field(20000.0, gt=0)
     wheelbase_m: float = Field(3.25, gt=0)
-    cg_behind_front_axle_m: float = Field(1.8, gt=0)
+    cg_behind_front_axle_m: float = Field(2.0, gt=0)  # operating mass, arm down
     cg_height_m: float = Field(1.3, gt=0)
     tipping_load_full_turn_kg: float = Field(13600.0, gt=0)
 
@@ -153,7 +167,7 @@ class Machine(_Model):
 
 
 class Pile(_Model):
-    toe_x_m: float = 12.0  # distance from the machine's start to the pile toe, along the dig axis
+    toe_x_m: float = 10.0  # from the machine's start (front axle, the V vertex) to the pile toe, along the dig axis
     slope_deg: float = Field(36.0, gt=0, lt=90)
     height_m: float = Field(3.0, gt=0)
     bulk_density_kg_m3: float = Field(1600.0, gt=0)
@@ -166,7 +180,7 @@ class Pile(_Model):
 
 
 class Truck(_Model):
-    distance_m: float = 8.0  # from the dig point, along the V leg
+    distance_m: float = 8.0  # truck near side from the V vertex (the machine's start), along the second leg
     side_height_m: float = Field(2.9, gt=0)
     body_length_m: float = Field(5.0, gt=0)
     body_width_m: float = Field(2.5, gt=0)

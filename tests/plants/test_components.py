@@ -176,13 +176,14 @@ def test_flow_sharing_and_relief():
 
 def test_linkage_reaches_the_specified_positions():
     link = LinkageModel.from_model(M.linkage, M.bucket, M.hydraulics)
-    lmin, lmax = -38 * DEG, 48 * DEG
+    lmin, lmax = -38 * DEG, 45 * DEG
     # arm down, bucket level: the cutting edge is on the ground
     ex, ey = link.edge(lmin, link.tilt_for(lmin, 0.0))
     assert ey == pytest.approx(0.0, abs=1e-12)
-    assert ex == pytest.approx(1.1 + 3.0 * math.cos(lmin) + 1.2, rel=1e-12)
-    # hinge-pin height at full lift 2 + 3 sin 48 = 4.23 m; the 856III sheet says 4.14 m [V]
-    assert link.hinge(lmax)[1] == pytest.approx(4.14, rel=0.03)
+    assert ex == pytest.approx(-0.8 + 3.0 * math.cos(lmin) + 1.2, rel=1e-12)  # pivot 0.8 m behind the axle
+    # hinge-pin height at full lift 2 + 3 sin 45 = 4.12 m; the 856III sheet says 4.14 m [V]
+    assert link.hinge(lmax)[1] == pytest.approx(2.0 + 3.0 * math.sin(lmax), rel=1e-12)
+    assert link.hinge(lmax)[1] == pytest.approx(4.14, rel=0.01)
     # the cylinder strokes cover the angle ranges
     assert link.lift_lever * (lmax - lmin) == pytest.approx(0.78)
     assert link.tilt_lever * 95 * DEG == pytest.approx(0.43)

@@ -151,9 +151,9 @@ def test_weak_converter_stalls_higher_with_lower_rimpull_in_the_plant():
     weak = Machine()
     weak.converter.K_scale = 1.16
     r0, r1 = stall(m), stall(weak)
-    # the brakes hold, barely: 120 kN m at full pedal against 2.6 * 624 * 86 * 0.85 = 119 kN m of stall
-    # torque at the wheels, so the regularised friction lets the machine creep a few cm/s
-    assert abs(r0.signals["speed"]) < 0.05
+    # the brakes hold: 180 kN m at full pedal against 2.6 * 624 * 86 * 0.85 = 119 kN m of stall torque
+    # at the wheels (tests/plants/test_lumped_physics.py checks that nothing creeps)
+    assert abs(r0.signals["speed"]) < 1e-6
     w_hand, _ = stall_point(EngineModel.from_model(m.engine), ConverterModel.from_model(m.converter))
     # the LS pump's standby torque makes the plant settle a little below the pure converter stall speed
     assert r0.signals["engine_speed"] == pytest.approx(w_hand, rel=0.02)
@@ -181,10 +181,11 @@ def test_signals_geometry_at_start():
     p = LumpedPlant()
     r = p.reset(Machine(), Site())
     s = r.signals
-    # edge 1.1 + 3 cos(-36 deg) + 1.2 ahead of the machine at x = 0, toe at 12 m
-    ahead = 1.1 + 3.0 * math.cos(-36 * DEG) + 1.2
-    assert s["edge_x"] == pytest.approx(ahead - 12.0, abs=0.02)
-    assert s["distance_to_pile"] == pytest.approx(12.0 - ahead, abs=0.02)
+    # edge -0.8 + 3 cos(-36 deg) + 1.2 ahead of the machine at x = 0 (the arm pivot 0.8 m behind the
+    # front axle), toe at 10 m
+    ahead = -0.8 + 3.0 * math.cos(-36 * DEG) + 1.2
+    assert s["edge_x"] == pytest.approx(ahead - 10.0, abs=0.02)
+    assert s["distance_to_pile"] == pytest.approx(10.0 - ahead, abs=0.02)
     assert s["edge_in_pile"] == 0.0 and s["edge_depth"] == 0.0
     assert s["pile_slope"] == pytest.approx(36 * DEG)
     assert s["bucket_angle"] == pytest.approx(0.0, abs=1e-12)
@@ -225,7 +226,7 @@ def test_imex_agrees_with_a_radau_integration_of_the_same_model():
         return _u(throttle=1.0, gear="F1", lift=0.5 if t > 3.0 else 0.0, tilt=1.0 if t > 4.0 else 0.0)
 
     site = Site()
-    site.pile.toe_x_m = 6.0  # the pile 1.3 m ahead of the edge: digging after ~2 s
+    site.pile.toe_x_m = 4.1  # the pile 1.3 m ahead of the edge (2.8 m ahead of the axle): digging after ~2 s
     out = {}
     for integ in ("imex", "radau"):
         p = LumpedPlant(integrator=integ, rtol=1e-5)
@@ -269,7 +270,7 @@ def test_the_truck_sits_on_the_second_leg_of_the_v():
     r = LumpedPlant().reset(Machine(), Site())
     a = 45 * DEG
     c = (8.0 + 1.25) * math.cos(a), (8.0 + 1.25) * math.sin(a)  # body centre: near side 8 m out, 2.5 m wide
-    ex = 12.0 + r.signals["edge_x"]  # cutting edge, world x (y = 0)
+    ex = Site().pile.toe_x_m + r.signals["edge_x"]  # cutting edge, world x (y = 0)
     qn = abs((ex - c[0]) * math.cos(a) + (0 - c[1]) * math.sin(a)) - 1.25
     qt = abs(-(ex - c[0]) * math.sin(a) + (0 - c[1]) * math.cos(a)) - 2.5
     assert r.signals["distance_to_truck"] == pytest.approx(math.hypot(max(qn, 0), max(qt, 0)), rel=1e-9)
