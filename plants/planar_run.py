@@ -157,13 +157,24 @@ class Simulation:
         p[1:] = np.maximum(p[1:], prof[:-1])
         p[:-1] = np.maximum(p[:-1], prof[1:])
         self.prof = p
-        # the toe: the first place where material lies two layers deep on the ground (a particle
-        # perched on the bucket or a lone one on the ground is not the pile)
+        # the toe: the foot of the main pile.  Walk from the pile's highest column towards the machine
+        # while material lies two layers deep on the ground (gaps up to 0.3 m bridged); a spill heap
+        # on bare ground in front of the pile, a particle perched on the bucket or a lone one on the
+        # ground is not the pile
         low = pile & (pos[:, 1] < 0.6)
         lp = surface_profile(pos[low], w.radius[low], x_lo, w.back_wall_x + 0.6, BIN)
-        above = np.nonzero((lp > 0.2) & (np.roll(lp, -1) > 0.2))[0]
-        if above.size:
-            x_first = x_lo + BIN * float(above[0])
+        deep = lp > 0.2
+        if deep.any():
+            i = int(np.argmax(p * deep))
+            gap = 0
+            first = i
+            while i > 0 and gap <= 3:
+                i -= 1
+                if deep[i]:
+                    first, gap = i, 0
+                else:
+                    gap += 1
+            x_first = x_lo + BIN * float(first)
             self.toe = x_first  # provisional, for the slope fit that starts at the toe
             # the face reaches 0.2 m that far in from its foot: extrapolate down the measured slope
             self.toe = x_first - 0.2 / math.tan(max(self._slope_at(x_first), math.radians(10.0)))

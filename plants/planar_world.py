@@ -126,6 +126,10 @@ class World:
         hit = (self._id_sorted[k] == ids) if n else np.zeros(ids.shape, dtype=bool)
         idx = self._id_order[k[hit]]
         self._pos[idx] = fl[hit, 0:2]
+        if idx.size < n:
+            # sleeping bodies are not in the space's active list: they keep their last position and
+            # are at rest
+            self._vel[:] = 0.0
         self._vel[idx] = fl[hit, 2:4]
         return self._pos, self._vel
 

@@ -21,7 +21,7 @@ def _cache(tmp_path_factory, monkeypatch):
 def near_pile(n: int = 300, **pile) -> Site:
     site = Site()
     site.pile.particles = n
-    site.pile.toe_x_m = 6.5  # the edge starts ~4.5 m ahead of the front axle
+    site.pile.toe_x_m = 6.0  # the edge starts 2.5-4.5 m ahead of the front axle
     site.pile.height_m = 2.5
     for k, v in pile.items():
         setattr(site.pile, k, v)
@@ -50,14 +50,20 @@ def test_dig_keeps_particles_bounded_and_counted():
     h_top = m.linkage.arm_pivot_y_m + m.linkage.arm_length_m + m.bucket.depth_m
     bound = math.sqrt(2 * G * h_top) + v_f1
     vmax = 0.0
-    for k in range(250):
-        t = k * 0.02
-        cmd = u(gear="F1", throttle=0.8, lift=0.6 if t > 2.5 else 0.0, tilt=0.8 if t > 2.0 else 0.0)
+    t_in = None
+    for k in range(400):
+        if t_in is None and r.signals["edge_in_pile"] > 0:
+            t_in = k
+        dig = t_in is not None and k - t_in > 10
+        cmd = u(gear="F1", throttle=0.8, lift=0.6 if dig else 0.0, tilt=0.8 if dig else 0.0)
         r = p.step(cmd, 0.02)
         assert r.status == "ok", r.reason
         pos, vel = sim.pos, sim.vel
         vmax = max(vmax, float(np.max(np.hypot(vel[:, 0], vel[:, 1]))))
         assert float(np.min(pos[:, 1])) > 0.0  # nothing sinks through the ground
+        if t_in is not None and k - t_in > 120:
+            break
+    assert t_in is not None
     assert r.telemetry["payload_mass"] > 0.0  # it did dig
     assert vmax < bound
     assert int(np.sum(sim.world.alive)) == n0  # nothing delivered, nothing lost
