@@ -19,7 +19,7 @@ import time
 import traceback
 from collections.abc import Callable
 from contextlib import contextmanager, suppress
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any
 
 __all__ = [
@@ -64,55 +64,21 @@ def _resolve(ref: str) -> Any:
     return getattr(importlib.import_module(mod), attr)
 
 
-# The RunSpec field names this module fills, with the spellings a runner may use for them.
-_SPEC_ALIASES = {
-    "ruleset": ("ruleset", "ruleset_path", "path"),
-    "plant": ("plant", "plant_name"),
-    "machine": ("machine", "machine_ref"),
-    "site": ("site", "site_ref"),
-    "seed": ("seed",),
-    "cycles": ("cycles",),
-    "rate": ("rate", "rate_hz"),
-    "params": ("params",),
-    "sets": ("sets", "set", "overrides"),
-    "plant_options": ("plant_options",),
-    "out_dir": ("out", "out_dir", "output"),
-    "keep_timeseries": ("keep_timeseries",),
-    "figures": ("figures",),
-}
-
-
-def _spec_field_names(cls: type) -> set[str]:
-    if hasattr(cls, "model_fields"):
-        return set(cls.model_fields)
-    try:
-        return {f.name for f in fields(cls)}
-    except TypeError:
-        import inspect
-
-        return set(inspect.signature(cls).parameters)
-
-
 def build_run_spec(task: RunTask) -> Any:
-    """The runner module's ``RunSpec`` for ``task``; a value left as None keeps the runner's default."""
+    """The runner module's ``RunSpec`` for ``task`` (see :class:`ruledsl.run.RunSpec`).
+
+    A setting left as None (rate, machine, site) keeps the runner's default.
+    """
     import importlib
 
     module = importlib.import_module(task.runner.partition(":")[0])
-    cls = module.RunSpec
-    names = _spec_field_names(cls)
-    kwargs: dict[str, Any] = {}
-    for ours, spellings in _SPEC_ALIASES.items():
-        value = getattr(task, ours)
-        if value is None:
-            continue
-        for name in spellings:
-            if name in names:
-                kwargs[name] = value
-                break
-        else:
-            if ours in ("ruleset", "plant", "out_dir") or value:
-                raise TypeError(f"{module.__name__}.RunSpec has no field for {ours!r}")
-    return cls(**kwargs)
+    kwargs = {
+        "ruleset": task.ruleset, "plant": task.plant, "machine": task.machine, "site": task.site,
+        "seed": task.seed, "cycles": task.cycles, "rate": task.rate, "params": dict(task.params),
+        "sets": dict(task.sets), "plant_options": dict(task.plant_options), "out": task.out_dir,
+        "keep_timeseries": task.keep_timeseries, "figures": task.figures,
+    }
+    return module.RunSpec(**{k: v for k, v in kwargs.items() if v is not None})
 
 
 _PLANTS: dict[tuple[str, str], Any] = {}
