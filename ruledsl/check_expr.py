@@ -219,6 +219,8 @@ class ExprTyper:
                 verb = "add" if op == "+" else "subtract"
                 return self.err(f"cannot {verb} {format_dim(a.dim)} and {format_dim(b.dim)} ('{op}')", e.span)
             return Ty("num", d)
+        if op == "/" and const_value(e.right, self.params, self.const_lets) == 0:
+            return self.err("division by zero: the divisor is always 0", e.right.span)
         return Ty("num", _mul_dim(a.dim, b.dim, op == "/"))
 
     def _step(self, e: ast.Step) -> Ty:

@@ -277,6 +277,7 @@ def test_channel_nobody_sets_is_a_warning_naming_the_neutral_value():
         ("throttle = clamp(speed, 0, 1 deg)", "the arguments of clamp differ in unit"),
         ("throttle = 1 while integral(speed) > 1 m/s", "cannot compare m with m/s"),
         ("throttle = 1 while time_in_phase > 3 m", "cannot compare s with m"),
+        ("throttle = wheel_slip / (p - 0.15)", "division by zero: the divisor is always 0"),
     ],
 )
 def test_type_and_unit_errors(line, message):
