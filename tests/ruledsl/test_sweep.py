@@ -389,3 +389,15 @@ def test_a_misspelt_param_or_a_broken_ruleset_stops_the_sweep_before_any_run(tmp
     err = capsys.readouterr().err
     assert f"{rules}:" in err and "at_gaol" in err
     assert not (tmp_path / "o").exists()
+
+
+def test_axis_values_reach_the_run_as_typed(tmp_path):
+    # strings go to --set as TOML strings, numbers as numbers, params as given; the summary shows
+    # what the run used
+    body = '[grid]\n"set.machine.name" = ["cart-a", "true"]\n"set.machine.mass_kg" = [1500]\n"param.push" = [0.25]\n'
+    sweep(tmp_path, body, workers=1)
+    df = pd.read_parquet(tmp_path / "out" / "results.parquet")
+    assert df["machine"].tolist() == ["cart-a", "true"]  # "true" stayed a string, not a TOML boolean
+    assert (df["params.push"] == 0.25).all()
+    t, _ = hand_cycle(1500.0, 2000.0, 5.0, 0.25)
+    assert ((df["cycle_time_s"] >= t) & (df["cycle_time_s"] <= t + (3 + math.sqrt(2)) * H)).all()
