@@ -401,3 +401,16 @@ def test_axis_values_reach_the_run_as_typed(tmp_path):
     assert (df["params.push"] == 0.25).all()
     t, _ = hand_cycle(1500.0, 2000.0, 5.0, 0.25)
     assert ((df["cycle_time_s"] >= t) & (df["cycle_time_s"] <= t + (3 + math.sqrt(2)) * H)).all()
+
+
+def test_a_column_of_mixed_types_is_written_as_text(tmp_path):
+    plan = parse_plan(plan_text('[grid]\n"set.machine.name" = ["a", 2]\n'))
+    pts = expand(plan)
+    store = ResultStore(tmp_path, plan, pts, plan.fingerprint("none.rules"))
+    for p, extra in zip(pts, ("x", 3.5)):
+        store.add({"run_id": p.run_id, "set.machine.name": p.values["set.machine.name"], "status": "ok",
+                   "error": None, "wall_time_s": 1.0, "worker": "w", "note": extra})
+    store.flush()
+    df = pd.read_parquet(tmp_path / "results.parquet")
+    assert df["set.machine.name"].tolist() == ["a", "2"] and df["note"].tolist() == ["x", "3.5"]
+    assert df["wall_time_s"].tolist() == [1.0, 1.0]
