@@ -138,7 +138,8 @@ class Checker:
                 self.error(f"param '{p.name}' has the name of {clash}", p.span)
             self.params[p.name] = p
             if p.value.dim is None:
-                ExprTyper(self.lookup_none, self.report, {}).infer(p.value)  # reports the unknown unit
+                # a Num reads no names: a bare typer reports the unknown unit with its did-you-mean
+                ExprTyper(lambda name, span: None, self.report, {}).infer(p.value)
                 self.param_dims[p.name] = ANY
                 continue
             self.param_values[p.name] = p.value.value
@@ -222,9 +223,6 @@ class Checker:
         return self._rs_groups
 
     # ---- names in expressions
-    def lookup_none(self, name: str, span: Span) -> Ty | None:
-        return NUM_ANY_TY
-
     def typer(self, scope: str | None, *, rule_context: bool = True, example: bool = False) -> ExprTyper:
         def lookup(name: str, span: Span) -> Ty | None:
             return self.resolve(name, span, scope, rule_context=rule_context, example=example)
@@ -437,9 +435,6 @@ class Checker:
                                    self.let_scope[name])
         out["time_in_phase"] = ast.Symbol("time_in_phase", "builtin", "num", TIME)
         return out
-
-
-NUM_ANY_TY = Ty("num", ANY)
 
 
 def _input_dim(inp) -> tuple:

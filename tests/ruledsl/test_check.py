@@ -107,6 +107,11 @@ def test_unknown_names_with_did_you_mean(body, message):
     assert one_error(pre + body) == message
 
 
+def test_unknown_unit_of_a_param():
+    assert one_error("param band = 5 degs\n" + phase("throttle = step(lift_angle, band -> 0, 2*band -> 1)")) == (
+        "unknown unit 'degs' (did you mean 'deg'?)")
+
+
 def test_unsensed_signal_needs_allow_unsensed():
     body = phase("throttle = step(converter_slip, 0.1 -> 1, 0.5 -> 0)")
     assert one_error(body) == ("'converter_slip' is not sensed by a human operator; a rule may read it only with "
