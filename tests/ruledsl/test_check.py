@@ -423,3 +423,36 @@ def test_given_values_outside_a_signals_range_warn():
     assert ws == ["given wheel_slip = 2 is outside the signal's range 0..1; the plant never reports it",
                   ("given pile_slope = 1.74533 rad is outside the signal's range 0..1.5708 rad; "
                   "the plant never reports it")]
+
+
+@pytest.mark.parametrize(
+    ("line", "message"),
+    [
+        ("brake = 1 while F1", "the 'while' condition must be a condition, but 'F1' is a gear"),
+        ("brake = F1 + 1", "the left side of '+' must be a number, but 'F1' is a gear"),
+    ],
+)
+def test_gear_values_where_numbers_or_conditions_belong(line, message):
+    assert message in one_error(phase(line))
+
+
+def test_a_write_to_an_unknown_channel_still_checks_its_expressions():
+    assert errors(phase("throtle = wheel_slp while speed")) == [
+        "unknown channel 'throtle' (did you mean 'throttle'?)",
+        "unknown signal 'wheel_slp' (did you mean 'wheel_slip'?)",
+        "the 'while' condition must be a condition (true/false), but this is a number; compare it, e.g. 'x > 0'",
+    ]
+
+
+@pytest.mark.parametrize(
+    ("body", "message"),
+    [
+        ('example "e" in a:\n    for wheel_slip * 1 s\n    expect throttle < 1\n', "must be a constant duration"),
+        ('example "e" in a:\n    for -1 s\n    expect throttle < 1\n', "must not be negative (it is -1 s)"),
+        ('example "e" in a:\n    given v = 1\n    expect throttle < 1\n', "cannot give 'v': it is a named value"),
+        ('example "e" in a:\n    expect phase == 3\n', "'phase' compares with a phase name"),
+    ],
+)
+def test_more_example_findings(body, message):
+    msg = one_error("let v = 1\n" + phase("throttle = v") + body)
+    assert message in msg, msg

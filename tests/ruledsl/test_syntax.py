@@ -208,6 +208,9 @@ def test_calls_and_their_shapes():
         ('ruleset "x"\nphase a initial:\n    rule r:\n    throttle = 1\n', "expected an indented block", 4, 5),
         ('ruleset "x"\nthrottle = (1) if x\n', "expected an operator, 'ramp', 'while' or end of line", 2, 16),
         ('ruleset "x"\nraram slope_band = 5 deg\n', "unknown statement 'raram' (did you mean 'param'?)", 2, 1),
+        ('ruleset "x"\nexample 3 in a:\n', "expected the example's title in double quotes", 2, 9),
+        ('ruleset "x"\nphase a initial:\n    -> 3 after 1 s\n', "expected a phase name after '->'", 3, 8),
+        ('ruleset "x"\nthrottle = 1e308 km\n', "too large", 2, 12),
         ('ruleset "x"\nphas fill initial:\n', "unknown statement 'phas' (did you mean 'phase'?)", 2, 1),
     ],
 )
