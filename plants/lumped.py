@@ -78,6 +78,10 @@ class LumpedParams:
         self.s0 = m.tyres.slip_s0
         self.c_rr = m.tyres.rolling_resistance
         self.j_wheels = 4.0 * m.tyres.wheel_inertia_kgm2
+        self.j_trans = self.trans.inertia
+        self.eta_trans = self.trans.efficiency
+        self.w_span = self.engine.w_high_idle - self.engine.w_low_idle
+        self.half_wb = 0.5 * m.chassis.wheelbase_m
         self.brake_max = m.brakes.max_torque_Nm
         self.phi_max = m.steering.articulation_max_deg * DEG
         self.phi_rate = m.steering.articulation_rate_deg_s * DEG
@@ -160,8 +164,7 @@ def derivatives(p: LumpedParams, x: list[float], u: tuple, want_aux: bool = Fals
     # cutting is carried by the column term of the vertical force (see plants.components.pile), so the
     # forces do not depend on the cylinder rates (no algebraic loop through the relief stall).
     if depth > 0.0:
-        f_x, dfx_du = pile.resistance(depth, beta, v, m_load)
-        f_y = pile.vertical_force(depth, beta, v, lift)
+        f_x, dfx_du, f_y = pile.forces(depth, beta, v, m_load, lift)
         # The pile cannot hold the bucket down harder than the machine's weight can resist: at most
         # until the rear wheels unload (beyond that the bucket rides up in the pile instead).
         rear0 = (p.mass_op * G * p.cg_x - m_load * G * lx + f_x * ey) / p.wheelbase
@@ -179,8 +182,9 @@ def derivatives(p: LumpedParams, x: list[float], u: tuple, want_aux: bool = Fals
     tau_p, tau_t = p.conv.torques(we, w_turb)
     # governor and fuelling (EngineModel.demand / brake_torque, with the full-load curve read once)
     tmax = eng.full_load(we)
-    tau_dem = min(eng.droop * (eng.setpoint(throttle) - we), tmax)
-    tau_dem = max(tau_dem, -eng.drag(we))
+    # EngineModel.setpoint and .drag, inlined (the same arithmetic)
+    tau_dem = min(eng.droop * (eng.w_low_idle + throttle * p.w_span - we), tmax)
+    tau_dem = max(tau_dem, -(eng.friction * max(we, 0.0) / eng.w_rated))
     if eng.lag > 0.0:
         dte = (tau_dem - te) / eng.lag
         tau_e = min(te, tmax)
@@ -190,8 +194,8 @@ def derivatives(p: LumpedParams, x: list[float], u: tuple, want_aux: bool = Fals
     tau_h = hs.torque
     dwe = (tau_e - tau_p - tau_h) / eng.inertia
     if ratio != 0.0:
-        t_axle = p.trans.wheel_torque(tau_t, ratio)
-        j_w = p.j_wheels + p.trans.reflected_inertia(ratio)
+        t_axle = ratio * tau_t * p.eta_trans  # TransmissionModel.wheel_torque
+        j_w = p.j_wheels + p.j_trans * ratio * ratio  # + TransmissionModel.reflected_inertia
         dwt = 0.0
     else:
         t_axle = 0.0
@@ -214,8 +218,11 @@ def derivatives(p: LumpedParams, x: list[float], u: tuple, want_aux: bool = Fals
         ds_da = 1.0 / den
         ds_dv = -1.0 / den
     f_t, k_s = traction_and_slope(s, fz, p.mu, p.s0)
-    t_b = brake_torque(p.brake_max, brake, ww)
-    dtb = brake_torque_slope(p.brake_max, brake, ww)
+    if brake > 0.0:
+        t_b = brake_torque(p.brake_max, brake, ww)
+        dtb = brake_torque_slope(p.brake_max, brake, ww)
+    else:
+        t_b = dtb = 0.0
     th = math.tanh(v / RR_EPS)
     f_rr = p.c_rr * fz * th
     dfrr = p.c_rr * fz * (1.0 - th * th) / RR_EPS
@@ -241,8 +248,8 @@ def derivatives(p: LumpedParams, x: list[float], u: tuple, want_aux: bool = Fals
             along = max(0.0, min(qt + half, p.truck_half_l) - max(qt - half, -p.truck_half_l)) / (2.0 * half)
             height = min(1.0, max(0.0, (low - p.truck_side) / 0.1 + 1.0))
             over = across * along * height
-    dphi = articulation_rate(steer, phi, p.phi_rate, p.phi_max, 2.0 * DEG)
-    half = 0.5 * p.wheelbase
+    dphi = articulation_rate(steer, phi, p.phi_rate, p.phi_max, 2.0 * DEG) if steer != 0.0 else 0.0
+    half = p.half_wb
     dpsi = heading_rate(v, phi, dphi, half, half)
     fuel = eng.fuel_rate(tau_e, we)
     dm_out = p.density * spill

@@ -42,7 +42,7 @@ def _room(angle: float, lo: float, hi: float, rate_sign: float) -> float:
     return 0.0 if room <= 0.0 else min(1.0, room)
 
 
-@dataclass
+@dataclass(slots=True)
 class HydraulicState:
     """The hydraulic operating point of one instant."""
 

@@ -149,6 +149,31 @@ class PileModel:
         t = math.tanh(u_edge / V_EPS)
         return f * t, f * (1.0 - t * t) / V_EPS
 
+    def forces(self, d: float, beta: float, u: float, load_mass: float, lift_lever: float) -> tuple[float, float, float]:
+        """(:meth:`resistance` with ``u_edge = u``, its slope, :meth:`vertical_force` with ``u_machine = u``).
+
+        The same arithmetic as the two calls, bit for bit, with the FEE force evaluated once (the
+        lumped plant's hot path).
+        """
+        if d <= 0.0:
+            return 0.0, 0.0, 0.0
+        f_y = 0.0
+        if u > 0.0:
+            rho = max(10 * DEG, self.slope - beta)
+            dd = min(self.lip, d)
+            cut = self.width * (self.density * G * dd * dd * self.n_gamma(rho) + self.cohesion * dd * self.n_c(rho))
+            t = math.tanh(u / V_EPS)
+            f = cut * math.sin(rho + self.delta)
+            f += self.tan_delta * load_mass * G * smoothstep(d, 0.0, 0.1)
+            f_x, dfx = f * t, f * (1.0 - t * t) / V_EPS
+            f_y = cut * math.cos(rho + self.delta) * t
+        else:
+            f_x = dfx = 0.0
+        if lift_lever > 0.0:
+            dd = min(self.lip, d)
+            f_y += self.width * dd * self.depth * self.density * G * smoothstep(lift_lever, 0.0, 0.2)
+        return f_x, dfx, f_y
+
     def vertical_force(self, d: float, beta: float, u_machine: float, lift_lever: float) -> float:
         """Downward force [N] of the pile on the bucket: the FEE's vertical part and the lifted column.
 
