@@ -253,3 +253,18 @@ def test_keywords_match_the_grammar_and_are_reserved_everywhere():
                       ('param rule = 1\n', 7), ('throttle = 1 + final\n', 16)]:
         err = syntax_error('ruleset "k"\n' + text)
         assert "is a reserved word" in err.message and (err.line, err.column) == (2, col), err
+
+
+def test_every_node_has_a_span_in_the_file():
+    rs = parse_text(VALID, "v.rules")
+    nodes = list(ast.walk(rs))
+    for ex in rs.examples:
+        nodes += [ex] + [n for e in ex.expects for n in ast.walk(e)] + [n for _, e, _ in ex.given for n in ast.walk(e)]
+        nodes += [n for n in ast.walk(ex.duration)] if ex.duration is not None else []
+    assert len(nodes) > 100
+    lines = VALID.splitlines()
+    for node in nodes:
+        span = node.span
+        assert span.file == "v.rules" and span.line is not None and span.column is not None, node
+        assert span.source_line == lines[span.line - 1], node
+        assert (span.end_line, span.end_column) >= (span.line, span.column), node
