@@ -66,7 +66,8 @@ class Checker:
 
     # ---- reporting
     def report(self, severity: str, message: str, span: Span | None) -> None:
-        self.diags.append(Diagnostic(severity, message, span))
+        m = re.search(r"did you mean '[^']+'\?", message)
+        self.diags.append(Diagnostic(severity, message, span, m.group(0) if m else None))
 
     def error(self, message: str, span: Span | None) -> None:
         self.report("error", message, span)

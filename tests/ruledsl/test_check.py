@@ -79,6 +79,7 @@ def test_unknown_signal_format_with_source_line_and_caret():
     )
     d = info.value.diagnostics[0]
     assert (d.span.file, d.span.line, d.span.column) == ("rules/x.rules", 9, 21)
+    assert d.hint == "did you mean 'wheel_slip'?"
 
 
 def test_all_findings_are_collected_in_source_order():
