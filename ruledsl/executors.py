@@ -55,6 +55,9 @@ class RunTask:
     keep_timeseries: bool = False
     figures: bool = False
     runner: str = DEFAULT_RUNNER  # "module:attr" of run(spec, *, plant=None); its module has RunSpec
+    # path -> sha256 of the files the run reads (rule file, machine/site files), when the executor
+    # shipped copies to its workers (a Dask cluster without a shared disk: see share_files)
+    shared: dict[str, str] = field(default_factory=dict)
 
 
 def _resolve(ref: str) -> Any:
@@ -134,6 +137,47 @@ def _compiled_for(task: RunTask, plant: Any) -> dict[str, Any]:
     return {"compiled": compiled}
 
 
+# ------------------------------------------------------------------------------------------------
+# Files for workers without the client's disk
+
+SHARED_DIR = "ruledsl-shared"
+
+
+def file_digest(path: str | os.PathLike) -> str:
+    import hashlib
+
+    with open(path, "rb") as fh:
+        return hashlib.sha256(fh.read()).hexdigest()
+
+
+def shared_path(digest: str, name: str) -> str:
+    """Where a worker keeps the shipped copy of a file: by content, so copies never clash."""
+    import tempfile
+
+    return os.path.join(tempfile.gettempdir(), SHARED_DIR, digest, os.path.basename(name))
+
+
+def _localise(task: RunTask) -> RunTask:
+    """The task with every shipped file that is missing here, or different, swapped for its copy."""
+    if not task.shared:
+        return task
+    from dataclasses import replace
+
+    changes: dict[str, str] = {}
+    for attr in ("ruleset", "machine", "site"):
+        path = getattr(task, attr)
+        digest = task.shared.get(path) if path else None
+        if digest is None:
+            continue
+        try:
+            same = file_digest(path) == digest
+        except OSError:
+            same = False
+        if not same and os.path.exists(shared_path(digest, path)):
+            changes[attr] = shared_path(digest, path)
+    return replace(task, **changes) if changes else task
+
+
 def worker_name() -> str:
     """Where this code runs: the Dask worker's address, else host:pid."""
     try:
@@ -156,6 +200,7 @@ def execute(task: RunTask) -> dict[str, Any]:
     cpu0 = time.process_time()
     summary = None
     try:
+        task = _localise(task)
         plant = _plant_for(task.plant, task.plant_options)
         runner = _resolve(task.runner)
         os.makedirs(task.out_dir, exist_ok=True)
@@ -203,13 +248,16 @@ class ExecutorHandle:
 
     ``restart`` (local pools only) replaces a pool that broke because a worker process died
     (a segfault, the out-of-memory killer): the sweep then requeues the runs that were in flight.
-    A Dask cluster reschedules such runs by itself.
+    A Dask cluster reschedules such runs by itself.  ``share`` (Dask only) ships the rule file and
+    any machine or site file to the workers, which use the copy where they lack the file.
     """
 
     executor: Any
     workers: int
     describe: str
     restart: Callable[[], None] | None = field(default=None, repr=False)
+    # Dask only: ``share({shared_path: bytes})`` gives every worker a copy of the run's files
+    share: Callable[[dict[str, bytes]], None] | None = field(default=None, repr=False)
 
     def submit(self, fn, *args):
         return self.executor.submit(fn, *args)
@@ -308,11 +356,37 @@ def dask_executor(address: str, *, timeout: float = 10.0):
         nthreads = client.nthreads()
         n = sum(nthreads.values()) or 1
         ex = client.get_executor(pure=False)
-        yield ExecutorHandle(ex, n, f"Dask cluster at {address} ({len(nthreads)} workers, {n} threads)")
+        handle = ExecutorHandle(ex, n, f"Dask cluster at {address} ({len(nthreads)} workers, {n} threads)")
+        handle.share = lambda files: _share_with_workers(client, files)
+        yield handle
     finally:
         if ex is not None:
             ex.shutdown(wait=False)
         client.close()
+
+
+def _share_with_workers(client, files: dict[str, bytes]) -> None:
+    """Give every worker, present and future, a copy of ``files`` (shared_path name -> content)."""
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class ShareFiles(WorkerPlugin):  # pickled by value (cloudpickle): workers need not import it
+        idempotent = False
+
+        def __init__(self, files: dict[str, bytes]):
+            self.files = files
+
+        def setup(self, worker) -> None:
+            for target, data in self.files.items():
+                os.makedirs(os.path.dirname(target), exist_ok=True)
+                tmp = f"{target}.{os.getpid()}.tmp"
+                with open(tmp, "wb") as fh:
+                    fh.write(data)
+                os.replace(tmp, target)
+
+    import hashlib
+
+    name = "ruledsl-share-" + hashlib.sha256("\n".join(sorted(files)).encode()).hexdigest()[:16]
+    client.register_plugin(ShareFiles(files), name=name)
 
 
 def open_executor(workers: int | None = None, scheduler: str | None = None, *, plant: str | None = None):

@@ -434,6 +434,8 @@ def run_sweep(plan: Plan, ruleset: str | os.PathLike, out_dir: str | os.PathLike
     report = SweepReport(total=len(points), skipped=len(points) - len(todo), table=store.table)
     by_id = {p.run_id: p for p in todo}
     tasks = make_tasks(plan, todo, str(ruleset), out_dir, keep_timeseries=keep_timeseries, runner=runner)
+    if getattr(executor_handle, "share", None) is not None and tasks:
+        tasks = _share_files(tasks, executor_handle)
     queue = list(reversed(tasks))
     limit = max(1, 2 * executor_handle.workers)
     inflight: dict[Any, Any] = {}
@@ -502,6 +504,24 @@ def run_sweep(plan: Plan, ruleset: str | os.PathLike, out_dir: str | os.PathLike
         report.handling_s += time.perf_counter() - t_handle
         report.wall_time_s = time.perf_counter() - t0
     return report
+
+
+def _share_files(tasks: list, executor_handle) -> list:
+    """Ship the rule file and the machine/site files the tasks name to the executor's workers."""
+    from dataclasses import replace
+
+    from .executors import file_digest, shared_path
+
+    digests: dict[str, str] = {}
+    for t in tasks:
+        for path in (t.ruleset, t.machine, t.site):
+            if path and path not in digests and os.path.isfile(path):
+                digests[path] = file_digest(path)
+    if not digests:
+        return tasks
+    executor_handle.share({shared_path(d, p): Path(p).read_bytes() for p, d in digests.items()})
+    return [replace(t, shared={p: digests[p] for p in (t.ruleset, t.machine, t.site) if p in digests})
+            for t in tasks]
 
 
 def _keep_summary(task, result: Mapping[str, Any]) -> None:

@@ -414,3 +414,24 @@ def test_a_column_of_mixed_types_is_written_as_text(tmp_path):
     df = pd.read_parquet(tmp_path / "results.parquet")
     assert df["set.machine.name"].tolist() == ["a", "2"] and df["note"].tolist() == ["x", "3.5"]
     assert df["wall_time_s"].tolist() == [1.0, 1.0]
+
+
+def test_a_worker_uses_its_shipped_copy_only_where_its_own_file_is_missing_or_different(tmp_path):
+    from dataclasses import replace
+
+    from ruledsl.executors import _localise, file_digest, shared_path
+    from ruledsl.sweep import make_tasks
+
+    rules = write_rules(tmp_path)
+    plan = parse_plan(plan_text("cycles = 1\n"))
+    (task,) = make_tasks(plan, expand(plan), str(rules), tmp_path / "out")
+    digest = file_digest(rules)
+    copy = Path(shared_path(digest, str(rules)))
+    copy.parent.mkdir(parents=True, exist_ok=True)
+    copy.write_bytes(rules.read_bytes())
+    task = replace(task, shared={str(rules): digest})
+    assert _localise(task).ruleset == str(rules)  # the worker's own file is the same: use it
+    rules.write_text(rules.read_text() + "\n# edited on the worker's disk\n")
+    assert _localise(task).ruleset == str(copy)  # different here: the client's version wins
+    rules.unlink()
+    assert _localise(task).ruleset == str(copy)  # missing here

@@ -133,3 +133,19 @@ def test_an_unreachable_scheduler_is_a_usage_error():
     with pytest.raises(UsageError, match="cannot reach the Dask scheduler at tcp://127.0.0.1:9"), \
             dask_executor("tcp://127.0.0.1:9", timeout=2):
         pass
+
+
+def test_workers_without_the_client_disk_get_a_copy_of_the_rule_file(cluster, tmp_path):
+    address, _ = cluster
+    rules = write_rules(tmp_path)
+    plan = parse_plan(PLAN)
+
+    def progress(done, failed, total):  # called once the files are shipped, before any run starts
+        rules.unlink(missing_ok=True)  # from here on no worker can read the client's file
+
+    with dask_executor(address) as handle:
+        rep = run_sweep(plan, str(rules), tmp_path / "out", handle, progress=progress)
+    assert not rules.exists()
+    assert (rep.ran, rep.failed) == (8, 0), rep.failures
+    df = pd.read_parquet(tmp_path / "out" / "results.parquet")
+    assert df["ruleset"].str.contains("ruledsl-shared").all()  # the runs read the shipped copy
