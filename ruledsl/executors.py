@@ -302,8 +302,11 @@ def local_pool(workers: int | None = None, *, preload: tuple[str, ...] = ()):
     from concurrent.futures import ProcessPoolExecutor
 
     n = workers or os.cpu_count() or 1
-    ctx = multiprocessing.get_context("forkserver")
-    ctx.set_forkserver_preload([*PRELOAD, *preload])
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        ctx = multiprocessing.get_context("forkserver")
+        ctx.set_forkserver_preload([*PRELOAD, *preload])
+    else:  # Windows: no fork server; spawned workers import what they need themselves
+        ctx = multiprocessing.get_context("spawn")
 
     def new_pool() -> ProcessPoolExecutor:
         return ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_ignore_sigint)
