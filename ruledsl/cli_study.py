@@ -91,6 +91,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     plan = load_plan(args.plan)
     preflight(plan, ruleset)  # a broken rule file or a misspelt param stops here, not in every run
     out = Path(args.out)
+    if args.dry_run:
+        return _dry_run(plan, out)
     if args.restart and out.exists():
         for name in ("results.jsonl", "results.parquet", "sweep.json"):
             (out / name).unlink(missing_ok=True)
@@ -107,6 +109,31 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         print(f"  failed {rid}: {err.splitlines()[0] if err else ''}")
     if len(report.failures) > 5:
         print(f"  ... and {len(report.failures) - 5} more (see the 'error' column)")
+    return 0
+
+
+def _dry_run(plan, out: Path) -> int:
+    """Print the runs a plan makes (and how many ``out`` already holds) without running any."""
+    import json
+
+    from .sweep import expand
+
+    points = expand(plan)
+    done: set[str] = set()
+    journal = out / "results.jsonl"
+    if journal.exists():
+        for line in journal.read_text(encoding="utf-8").splitlines():
+            try:
+                done.add(json.loads(line)["run_id"])
+            except (ValueError, KeyError):
+                continue
+    todo = [p for p in points if p.run_id not in done]
+    print(f"{len(points)} runs over {', '.join(plan.axes) or 'no axes'}; "
+          f"{len(points) - len(todo)} already in {out}, {len(todo)} to run")
+    for p in todo[:10]:
+        print(f"  {p.run_id}  " + ", ".join(f"{k}={v!r}" for k, v in p.values.items()))
+    if len(todo) > 10:
+        print(f"  ... and {len(todo) - 10} more")
     return 0
 
 
@@ -159,5 +186,6 @@ def register(sub) -> None:
     s.add_argument("--keep-timeseries", action="store_true", help="keep each run's timeseries.parquet")
     s.add_argument("--retry-failed", action="store_true", help="rerun the runs that failed before")
     s.add_argument("--restart", action="store_true", help="discard the results in DIR and start over")
+    s.add_argument("--dry-run", action="store_true", help="list the runs the plan makes; run nothing")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=_cmd_sweep)

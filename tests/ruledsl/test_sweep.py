@@ -435,3 +435,22 @@ def test_a_worker_uses_its_shipped_copy_only_where_its_own_file_is_missing_or_di
     assert _localise(task).ruleset == str(copy)  # different here: the client's version wins
     rules.unlink()
     assert _localise(task).ruleset == str(copy)  # missing here
+
+
+def test_dry_run_lists_the_runs_and_what_is_already_done(tmp_path, capsys):
+    from ruledsl.cli import main
+
+    rules = write_rules(tmp_path)
+    plan = tmp_path / "plan.toml"
+    plan.write_text(plan_text('[grid]\n"param.push" = [0.5, 1.0]\n'))
+    args = ["sweep", str(rules), "--plan", str(plan), "--out", str(tmp_path / "o"), "--quiet"]
+    assert main([*args, "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    assert "2 runs over param.push; 0 already in" in out and "param.push=0.5" in out
+    assert not (tmp_path / "o").exists()
+    assert main(args) == 0
+    plan.write_text(plan_text('[grid]\n"param.push" = [0.5, 0.75, 1.0]\n'))
+    capsys.readouterr()
+    assert main([*args, "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    assert "3 runs over param.push; 2 already in" in out and "1 to run" in out and "param.push=0.75" in out
