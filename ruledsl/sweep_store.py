@@ -89,7 +89,9 @@ class ResultStore:
                     "use another --out, or --restart to discard it",
                     Span(file=self.plan.source),
                 )
-        _atomic_write(meta, json.dumps({"settings": fp, "axes": self.plan.axes}, indent=2))
+        record = {"settings": fp, "axes": self.plan.axes, "runs": len(self.points),
+                  "plan": self.plan.model_dump(mode="json", by_alias=True), "plan_file": self.plan.source}
+        _atomic_write(meta, json.dumps(record, indent=2))
 
     def _read_journal(self) -> None:
         if not self.journal.exists():
