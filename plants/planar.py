@@ -35,14 +35,15 @@ class PlanarPlant:
 
     ``animate``: record frames for ``animation.gif``; ``particles``: override the site's particle
     count; ``dt``: physics step (s, default 1/240: the pile slumps at 1/60); ``iterations``: solver
-    iterations (10); ``sleep``: let resting particles sleep (faster, but changes the result, so off
-    by default); ``use_cache``: load and store settled piles (on by default).
+    iterations (10); ``sleep``: resting bodies sleep after 0.5 s below 0.05 m/s (on by default: about
+    twice as fast, since most of the pile rests while the machine is away; it changes the result a
+    little, so ``sleep=False`` is the reference); ``use_cache``: load and store settled piles (on).
     """
 
     spec = wheel_loader_spec("planar", max_step=0.05, doc=DOC, kpis="plants.planar_report:cycle_kpis")
 
     def __init__(self, *, animate: bool = False, particles: int | None = None, dt: float = 1 / 240,
-                 iterations: int = 10, sleep: bool = False, use_cache: bool = True,
+                 iterations: int = 10, sleep: bool = True, use_cache: bool = True,
                  frame_interval: float = 0.2, jam_time: float = 2.5, stuck_time: float = 6.0):
         if not (dt > 0 and dt <= 0.02):
             raise PlantError(f"plant 'planar': dt must be in (0, 0.02] s, got {dt!r}")

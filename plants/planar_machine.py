@@ -21,7 +21,15 @@ from dataclasses import dataclass
 import numpy as np
 import pymunk
 
-from .planar_world import CAT_CARRIED, CAT_GROUND, CAT_MACHINE, CAT_MACHINE_HAUL, CAT_PILE
+from .planar_world import (
+    CAT_CARRIED,
+    CAT_GROUND,
+    CAT_MACHINE,
+    CAT_MACHINE_HAUL,
+    CAT_PILE,
+    CT_BUCKET,
+    CT_GROUND,
+)
 
 __all__ = ["BucketGeometry", "Loader"]
 
@@ -29,6 +37,11 @@ G = 9.81
 MACHINE_GROUP = 1
 ARM_MASS = 1500.0  # [U] lift arm (boom, links, cylinders): not in the public sources
 AXLE_MASS = 1000.0  # [U] one axle with two 23.5R25 tyres and rims
+BUCKET_GROUND_MU = 0.3  # [U] a steel edge sliding on the compacted floor of the yard
+
+
+def _bucket_on_ground(arbiter, space, data) -> None:
+    arbiter.friction = BUCKET_GROUND_MU
 
 
 @dataclass(frozen=True)
@@ -164,7 +177,9 @@ class Loader:
         self.bucket.position = (px + self.arm_len * math.cos(a0), py + self.arm_len * math.sin(a0))
         pts = self.bg.outline()
         bseg = [pymunk.Segment(self.bucket, pts[i], pts[i + 1], 0.03) for i in range(len(pts) - 1)]
+        space.on_collision(CT_BUCKET, CT_GROUND, pre_solve=_bucket_on_ground)
         for s in bseg:
+            s.collision_type = CT_BUCKET
             s.friction = math.tan(math.radians(site.pile.wall_friction_deg)) / math.sqrt(site.pile.particle_friction or 1.0)
         self.shapes = [box, arm_seg, *bseg, *(c for _, c in self.wheels)]
         for s in self.shapes:

@@ -46,6 +46,8 @@ F_PILE = pymunk.ShapeFilter(categories=CAT_PILE, mask=CAT_GROUND | CAT_PILE | CA
 F_CARRIED = pymunk.ShapeFilter(categories=CAT_CARRIED, mask=CAT_CARRIED | CAT_MACHINE | CAT_MACHINE_HAUL)
 F_SPILL = pymunk.ShapeFilter(categories=CAT_SPILL, mask=CAT_GROUND | CAT_SPILL)
 F_GROUND = pymunk.ShapeFilter(categories=CAT_GROUND)
+CT_GROUND = 1  # collision types (for the bucket-on-ground friction handler)
+CT_BUCKET = 2
 
 
 class World:
@@ -67,6 +69,7 @@ class World:
         ground = pymunk.Segment(g, (WORLD_MIN_X, -0.5), (WORLD_MAX_X, -0.5), 0.5)
         ground.friction = 1.0
         ground.filter = F_GROUND
+        ground.collision_type = CT_GROUND
         wall = pymunk.Segment(g, (back_wall_x + 0.5, -0.5), (back_wall_x + 0.5, 30.0), 0.5)
         wall.friction = self.pf
         wall.filter = F_GROUND

@@ -7,7 +7,7 @@ cost per physics sub-step, and the cycle's KPIs.  The pile is settled (and cache
 run, so settling is not counted.  Prints a table and writes JSON.
 
     python tests/benchmarks/bench_planar.py                       # 500, 1000, 2000, 4000
-    python tests/benchmarks/bench_planar.py --counts 2000 --sleep --set site.pile.particle_friction=0.4
+    python tests/benchmarks/bench_planar.py --counts 2000 --no-sleep --set site.pile.particle_friction=0.4
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ def one(n: int, args) -> dict:
     for s in args.set:
         k, _, v = s.partition("=")
         sets[k] = v
-    opts = {"sleep": True} if args.sleep else {}
+    opts = {"sleep": bool(args.sleep)}
     spec = RunSpec(ruleset=args.ruleset, plant="planar", cycles=args.cycles, sets=sets, out=None,
                    figures=False, plant_options=opts, seed=args.seed)
     # warm-up: settle and cache the pile outside the timed run
@@ -72,7 +72,8 @@ def main() -> None:
     ap.add_argument("--ruleset", default=str(Path(__file__).resolve().parents[2] / "rulesets" / "short_loading_cycle.rules"),
                     help="rule file (default: the shipped short loading cycle)")
     ap.add_argument("--set", action="append", default=[], help="extra machine/site override PATH=VALUE")
-    ap.add_argument("--sleep", action="store_true", help="let resting particles sleep")
+    ap.add_argument("--no-sleep", dest="sleep", action="store_false",
+                    help="keep resting particles awake (the reference; sleeping is the plant's default)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", default="tests/benchmarks/results/bench_planar.json")
     args = ap.parse_args()
