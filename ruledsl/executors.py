@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import os
 import socket
+import threading
 import time
 import traceback
 from collections.abc import Callable
@@ -84,7 +85,16 @@ def build_run_spec(task: RunTask) -> Any:
     return module.RunSpec(**{k: v for k, v in kwargs.items() if v is not None})
 
 
-_PLANTS: dict[tuple[str, str], Any] = {}
+# Per thread: a Dask worker with --nthreads 2 runs two tasks at once in one process, and a plant is
+# a stateful object that must not be stepped by two runs together.
+_LOCAL = threading.local()
+
+
+def _plants() -> dict[tuple[str, str], Any]:
+    cache = getattr(_LOCAL, "plants", None)
+    if cache is None:
+        cache = _LOCAL.plants = {}
+    return cache
 
 
 def _plant_for(name: str, options: dict[str, Any]) -> Any:
@@ -94,23 +104,27 @@ def _plant_for(name: str, options: dict[str, Any]) -> Any:
     from .plant import load_plant
 
     key = (name, json.dumps(options, sort_keys=True, default=str))
-    plant = _PLANTS.get(key)
+    plant = _plants().get(key)
     if plant is None:
         plant = load_plant(name)(**options)
-        _PLANTS[key] = plant
+        _plants()[key] = plant
     return plant
 
 
 def _drop_plant(name: str, options: dict[str, Any]) -> None:
     import json
 
-    plant = _PLANTS.pop((name, json.dumps(options, sort_keys=True, default=str)), None)
+    plant = _plants().pop((name, json.dumps(options, sort_keys=True, default=str)), None)
     if plant is not None:
         with suppress(Exception):  # a plant in an unknown state may also fail to close
             plant.close()
 
 
-_COMPILED: dict[tuple, Any] = {}
+def _compiled_cache() -> dict[tuple, Any]:
+    cache = getattr(_LOCAL, "compiled", None)
+    if cache is None:
+        cache = _LOCAL.compiled = {}
+    return cache
 
 
 def _compiled_for(task: RunTask, plant: Any) -> dict[str, Any]:
@@ -127,13 +141,14 @@ def _compiled_for(task: RunTask, plant: Any) -> dict[str, Any]:
     except OSError:
         return {}
     key = (os.path.abspath(task.ruleset), st.st_mtime_ns, st.st_size, plant.spec.name, id(plant.spec))
-    compiled = _COMPILED.get(key)
+    cache = _compiled_cache()  # per thread, like the plants
+    compiled = cache.get(key)
     if compiled is None:
         from .runsetup import load_ruleset
 
         compiled = load_ruleset(task.ruleset, plant.spec)
-        _COMPILED.clear()  # one ruleset per sweep: keep the cache from growing
-        _COMPILED[key] = compiled
+        cache.clear()  # one ruleset per sweep: keep the cache from growing
+        cache[key] = compiled
     return {"compiled": compiled}
 
 

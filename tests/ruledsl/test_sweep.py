@@ -454,3 +454,23 @@ def test_dry_run_lists_the_runs_and_what_is_already_done(tmp_path, capsys):
     assert main([*args, "--dry-run"]) == 0
     out = capsys.readouterr().out
     assert "3 runs over param.push; 2 already in" in out and "1 to run" in out and "param.push=0.75" in out
+
+
+def test_runs_in_threads_of_one_process_match_one_thread_bit_for_bit(tmp_path):
+    # a Dask worker with --nthreads 2 runs two tasks at once in one process: each thread must have
+    # its own plant (and compiled rules), or two runs would step one plant together (runs long
+    # enough to overlap: with one plant shared by the threads, the numbers here come out different)
+    from concurrent.futures import ThreadPoolExecutor
+
+    from ruledsl.executors import ExecutorHandle
+
+    plan = parse_plan(plan_text(PLAN.replace("[2.0, 8.0]", "[60.0, 100.0]")))
+    rules = write_rules(tmp_path)
+    for n in (1, 2):
+        with ThreadPoolExecutor(n) as pool:
+            rep = run_sweep(plan, str(rules), tmp_path / f"t{n}", ExecutorHandle(pool, n, f"{n} threads"))
+        assert (rep.ran, rep.failed) == (8, 0), rep.failures
+    a = pd.read_parquet(tmp_path / "t1" / "results.parquet")
+    b = pd.read_parquet(tmp_path / "t2" / "results.parquet")
+    for col in ("run_id", "cycle_time_s", "energy_kJ", "fuel_g", "operability.dose.throttle"):
+        assert a[col].tolist() == b[col].tolist(), col
