@@ -3,6 +3,13 @@
 Rules written in a small text language are parsed, checked against what a plant offers, and
 compiled into fast STEP blends with phases, latches, integrators, ramps and timers.  See
 ``docs/language.md`` and ``docs/architecture.md``.
+
+    >>> import ruledsl
+    >>> ruleset = ruledsl.load("rulesets/short_loading_cycle.rules")      # doctest: +SKIP
+    >>> ruledsl.evaluate(ruleset, "fill", {"wheel_slip": 0.3})           # doctest: +SKIP
+
+The language API (``load``, ``evaluate``, ``run_examples``, the operator classes) is imported on
+first use, so ``import ruledsl.errors`` and ``ruledsl check`` do not pay for numpy and the compiler.
 """
 
 from __future__ import annotations
@@ -19,6 +26,8 @@ from .errors import (  # noqa: E402
     RunError,
 )
 
+_API = ("BatchOperator", "CompiledRuleset", "ExampleResult", "Operator", "evaluate", "load", "run_examples")
+
 __all__ = [
     "__version__",
     "RuledslError",
@@ -28,14 +37,17 @@ __all__ = [
     "PlantError",
     "RunError",
     "ExampleFailure",
+    *_API,
 ]
 
-# The language API (load, evaluate, ...) is re-exported here once ruledsl.api exists.
-try:  # pragma: no cover - removed when the language lands
-    from .api import *  # noqa: F401,F403,E402
-    from .api import __all__ as _api_all  # noqa: E402
 
-    __all__ += list(_api_all)
-except ModuleNotFoundError as _exc:  # pragma: no cover
-    if _exc.name != "ruledsl.api":
-        raise
+def __getattr__(name: str):
+    if name in _API:
+        from . import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module 'ruledsl' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(__all__)
