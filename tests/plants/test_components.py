@@ -234,3 +234,15 @@ def test_articulated_steering_radius():
     assert articulation_rate(1.0, 0.0, 0.5, phi, 0.03) == 0.5
     assert articulation_rate(1.0, phi, 0.5, phi, 0.03) == 0.0
     assert articulation_rate(-1.0, phi, 0.5, phi, 0.03) == -0.5
+
+
+def test_pile_forces_equal_resistance_and_vertical_force():
+    """The lumped plant's one-call ``forces`` is the two documented calls, bit for bit, on a grid."""
+    pile = PileModel.from_models(Site().pile, M.bucket)
+    for d in (0.0, 0.05, 0.4, 1.5):
+        for beta in (-0.3, 0.0, 0.5, 0.9):
+            for u in (-0.2, 0.0, 0.01, 0.5):
+                for lever in (-1.0, 0.0, 0.1, 1.0):
+                    fx, dfx = pile.resistance(d, beta, u, 3000.0)
+                    fy = pile.vertical_force(d, beta, u, lever)
+                    assert pile.forces(d, beta, u, 3000.0, lever) == (fx, dfx, fy)
