@@ -340,14 +340,23 @@ def _power_split(df: Any, summary: dict, path: Path, *, machine: Any, h: float) 
         return f"\n{e:,.0f} kJ in the run, {100 * e / tot:.0f} %"
 
     # powers are sampled states (not held inputs): drawn as lines between the samples
-    ax.fill_between(t, np.zeros_like(p_dt), p_dt, color="tab:blue", alpha=0.75, lw=0,
-                    label=f"drive train{share(e_dt)}")
-    ax.fill_between(t, p_dt, p_dt + p_hy, color="tab:orange", alpha=0.8, lw=0, label=f"hydraulics{share(e_hy)}")
+    # The drive train can return power (engine braking, a free turbine overrunning a slowing
+    # engine): that part is drawn below zero on its own, and the hydraulics are stacked on the
+    # drive train's positive part only, so the top of the stack is the power the engine delivers.
+    p_dt_pos = np.where(p_dt > 0, p_dt, 0.0)
+    p_dt_neg = np.where(p_dt < 0, p_dt, 0.0)
+    zero = np.zeros_like(p_dt)
+    ax.fill_between(t, zero, p_dt_pos, color="tab:blue", alpha=0.75, lw=0, label=f"drive train{share(e_dt)}")
+    ax.fill_between(t, p_dt_pos, p_dt_pos + p_hy, color="tab:orange", alpha=0.8, lw=0,
+                    label=f"hydraulics{share(e_hy)}")
+    if (p_dt_neg < 0).any():
+        ax.fill_between(t, p_dt_neg, zero, color="tab:blue", alpha=0.35, lw=0, hatch="///",
+                        label="drive train returning power to the engine")
     ax.plot(t, p_en, color="black", lw=1.1, label="engine brake power (total)")
     rated = machine.engine.rated_power_W / 1e3
     ax.axhline(rated, color="0.3", lw=0.9, ls="--", label=f"rated {rated:.0f} kW")
     ax.axhline(0.0, color="0.5", lw=0.6)
-    lows = np.concatenate([p_dt, p_dt + p_hy, p_en])
+    lows = np.concatenate([p_dt_neg, p_en])
     low = float(np.nanmin(lows)) - 5.0 if np.isfinite(lows).any() else -10.0
     high = float(np.nanmax(p_en)) * 1.08 if np.isfinite(p_en).any() else 0.0
     ax.set_ylim(min(-10.0, low), max(rated * 1.2, high))
