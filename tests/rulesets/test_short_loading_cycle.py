@@ -35,7 +35,7 @@ PHASES = (
 )
 FILL_RULES = (
     "traction_control_1", "traction_control_2", "velocity_vector",
-    "bucket_attitude", "exit_trigger_1", "exit_trigger_2",
+    "bucket_attitude", "exit_trigger_1", "exit_trigger_2", "breakout",
 )
 
 # Params pinned for the rule tests (SI).  Values chosen so that every blend stays inside the
@@ -60,6 +60,12 @@ FILL_PARAMS = {
     "attitude_gain": 0.6,
     "exit_bucket_to_slope": 5 * DEG,
     "exit_lift_angle": 5 * DEG,
+    "creep_speed": 0.1,  # m/s: slower than this the machine counts as standing
+    "stall_time": 0.5,
+    "full_fill": 0.8,
+    "crowd_gain": 0.3,
+    "crowd_rate": 1.0,
+    "give_up_time": 2.0,
     "lever_rate": 4.0,
     "pedal_rate": 100.0,  # the base throttle is in at once: the tests see the rules alone
     # keep the operator in the fill while a test holds the signals (no exit, no time-out)
@@ -67,9 +73,11 @@ FILL_PARAMS = {
     "fill_timeout": 100.0,
 }
 # Signals that keep the fill "neutral": the edge is in the pile, shallow (no base lift), moving
-# along the slope (no velocity-vector push), at the target attitude, nothing slipping.
+# along the slope (no velocity-vector push; 1 m/s, so no stall for the breakout rule), at the
+# target attitude, nothing slipping.
 FILL_NEUTRAL = {
     "edge_in_pile": 1.0,
+    "speed": 1.0,
     "edge_depth": 0.0,
     "edge_bearing": 36 * DEG,
     "pile_slope": 36 * DEG,
@@ -247,6 +255,49 @@ def test_exit_trigger_threshold_is_the_param(ruleset):
         lo = ruledsl.evaluate(ruleset, "fill", dict(sig, **{signal: (thr - 2) * DEG}), rule=rule, duration=0.5, params=params)
         hi = ruledsl.evaluate(ruleset, "fill", dict(sig, **{signal: (thr + 2) * DEG}), rule=rule, duration=0.5, params=params)
         assert lo["tilt"] == 0.0 and hi["tilt"] == pytest.approx(1.0), rule
+
+
+def test_breakout_curls_out_a_stalled_full_bucket(ruleset):
+    """Standing in the pile (speed under creep_speed) for stall_time with the bucket looking
+    full: the tilt lever goes fully back (at lever_rate) and stays there, with no extra push.
+    Before stall_time, or while the machine still moves, nothing happens; the bucket at its
+    stop resets the latch."""
+    full = {"speed": 0.0, "bucket_fill": 0.9}
+    assert fill(ruleset, "breakout", 0.3, **full)["tilt"] == 0.0  # not yet a stall
+    out = fill(ruleset, "breakout", 1.0, **full)  # 0.5 s stall + 0.25 s lever stroke < 1 s
+    assert out["tilt"] == pytest.approx(1.0)
+    assert out["throttle"] == pytest.approx(FILL_PARAMS["fill_throttle"])
+    # the lever moves no faster than a hand: 4/s from the stall on
+    early = fill(ruleset, "breakout", 0.6, **full)["tilt"]
+    assert 0.0 < early <= 4.0 * (0.6 - 0.5 + 2.0 / RATE) + 1e-9
+    # the threshold is creep_speed: just under it is a stall, just over it is not
+    assert fill(ruleset, "breakout", 1.0, speed=0.09, bucket_fill=0.9)["tilt"] == pytest.approx(1.0)
+    assert fill(ruleset, "breakout", 3.0, speed=0.11, bucket_fill=0.9)["tilt"] == 0.0
+    assert fill(ruleset, "breakout", 3.0, speed=-0.11, bucket_fill=0.9)["tilt"] == 0.0
+    assert fill(ruleset, "breakout", 1.0, bucket_tilted_back=1.0, **full)["tilt"] == 0.0
+
+
+def test_breakout_crowds_a_stalled_bucket_that_is_not_full_then_gives_up(ruleset):
+    """Standing with the bucket under full_fill: the throttle rises from the base by crowd_rate
+    per second from stall_time on, up to base + crowd_gain, and the bucket is not curled;
+    after give_up_time of standing the operator curls out anyway."""
+    base, gain, rate, t0 = (FILL_PARAMS[k] for k in ("fill_throttle", "crowd_gain", "crowd_rate", "stall_time"))
+    half = {"speed": 0.0, "bucket_fill": 0.5}
+    times = [0.3, 0.6, 0.7, 0.9, 1.5, 1.9]
+    got = [fill(ruleset, "breakout", t, **half) for t in times]
+    thr = [g["throttle"] for g in got]
+    assert thr[0] == pytest.approx(base)
+    assert nondecreasing(thr)
+    for t, g in zip(times, thr):
+        # the ramp starts at the stall: base + rate * (t - t0), within one evaluation step
+        want = base + min(gain, rate * max(t - t0, 0.0))
+        assert g == pytest.approx(want, abs=rate / RATE + 1e-9), t
+    assert thr[-1] == pytest.approx(base + gain)
+    assert all(g["tilt"] == 0.0 for g in got)
+    late = fill(ruleset, "breakout", FILL_PARAMS["give_up_time"] + 0.5, **half)
+    assert late["tilt"] == pytest.approx(1.0)
+    # the bucket full: no crowd
+    assert fill(ruleset, "breakout", 1.5, speed=0.0, bucket_fill=0.8)["throttle"] == pytest.approx(base)
 
 
 def test_all_rules_together_combine_as_the_language_says(ruleset):

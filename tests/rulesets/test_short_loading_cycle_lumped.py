@@ -54,7 +54,7 @@ def test_two_cycles_complete_and_visit_every_phase(default_run):
 
 
 def test_the_steady_cycle_is_inside_the_hard_bands(default_run):
-    c = default_run["cycles"][-1]  # the first cycle starts 12 m from the pile, not at the V's vertex
+    c = default_run["cycles"][-1]  # the first cycle starts 10 m from the pile, not at the V's vertex
     assert 20.0 <= c["cycle_time_s"] <= 45.0, c["cycle_time_s"]
     assert 2.0 <= c["fill_time_s"] <= 12.0, c["fill_time_s"]
     assert 0.0 < c["payload_kg"] <= 6800.0, c["payload_kg"]
