@@ -129,3 +129,26 @@ def test_failed_plant_refuses_to_step_and_bad_options_raise():
         PlanarPlant(dt=0.1)
     with pytest.raises(PlantError):
         PlanarPlant().step(drive(0, None), 0.02)
+
+
+def test_artifacts_snapshot_always_animation_on_request(tmp_path):
+    """planar_snapshot.png is always written; animation.gif only when built with animate=True."""
+    from PIL import Image
+
+    from plants.planar import PlanarPlant
+
+    site = small_site(120)
+    for animate in (False, True):
+        p = PlanarPlant(animate=animate, frame_interval=0.1)
+        p.reset(Machine(), site)
+        for k in range(25):
+            p.step(drive(k, None), 0.02)
+        p.close()
+        out = tmp_path / str(animate)
+        names = sorted(q.name for q in p.artifacts(out))
+        assert names == (["animation.gif", "planar_snapshot.png"] if animate else ["planar_snapshot.png"])
+        assert Image.open(out / "planar_snapshot.png").size[0] > 500
+        if animate:
+            gif = Image.open(out / "animation.gif")
+            assert gif.n_frames == 6  # t = 0, 0.1, ..., 0.5 s
+        assert not list(out.glob(".*"))  # no temporary files left behind
