@@ -70,3 +70,7 @@ def test_a_weaker_converter_runs_the_engine_faster_and_costs_fuel_and_time(defau
     assert weak["mean_engine_speed_rpm"] > base["mean_engine_speed_rpm"]
     assert weak["fuel_g"] > base["fuel_g"]
     assert weak["cycle_time_s"] > base["cycle_time_s"]
+    # the same rules still end the weak machine's fill themselves (a stall is broken out, not
+    # waited out to the 12 s time-out), and the load is still delivered
+    assert weak["phase_durations_s"]["fill"] < 11.9
+    assert 0.0 < weak["payload_kg"] <= 6800.0, weak["payload_kg"]
