@@ -83,6 +83,7 @@ class Simulation:
         self._lift_tq = self._tilt_tq = 0.0
         self._wheel_torque = 0.0
         self._dig = 0.0
+        self._traction = 0.0
         self.total_mass = float(np.sum(self.pile.mass))
         self._read()
         self._record(force=True)
@@ -118,7 +119,7 @@ class Simulation:
             space.step(dts)
             self._lift_tq = ld.lift_motor.impulse / dts
             self._tilt_tq = ld.tilt_motor.impulse / dts
-        self._dig = self._digging_force(dts)
+        self._dig, self._traction = self._contact_forces(dts)
         self.k += 1
         self.t = self.k * h if abs(self.k * h - (self.t + h)) < 1e-9 else self.t + h
         v = self._speed()
@@ -205,9 +206,10 @@ class Simulation:
         k = float(np.dot(xm, ys - ys.mean())) / den if den > 0 else 0.0
         return min(max(math.atan(k), 0.0), math.pi / 2)
 
-    def _digging_force(self, dts: float) -> float:
-        """Horizontal push of the particles on the bucket (+ resists forward motion), from the
-        contact impulses of the last sub-step."""
+    def _contact_forces(self, dts: float) -> tuple[float, float]:
+        """Horizontal push of the particles on the bucket (+ resists forward motion) and the tyres'
+        horizontal contact force (+ forward: what ground and particles give the wheels), both from
+        the contact impulses of the last sub-step."""
         import pymunk.batch as pb
 
         buf = getattr(self, "_abuf", None)
@@ -218,7 +220,7 @@ class Simulation:
                               | pb.ArbiterFields.TOTAL_IMPULSE, buf)
         ids = np.frombuffer(buf.int_buf(), dtype=np.uintp).reshape(-1, 2)
         if ids.shape[0] == 0:
-            return 0.0
+            return 0.0, 0.0
         imp = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, 2)
         bid = self.loader.bucket.id
         part_a = self.world.is_particle(ids[:, 0])
@@ -227,7 +229,10 @@ class Simulation:
         on_b = (ids[:, 1] == bid) & part_a
         # total_impulse is applied to body a with a minus sign in Chipmunk's convention for b
         fx = float(np.sum(imp[on_b, 0]) - np.sum(imp[on_a, 0])) / dts
-        return fx
+        tr = 0.0
+        for wb, _ in self.loader.wheels:
+            tr += float(np.sum(imp[ids[:, 0] == wb.id, 0]) - np.sum(imp[ids[:, 1] == wb.id, 0])) / dts
+        return fx, tr
 
     # ------------------------------------------------------------------ lanes and accounting
     def _lanes(self) -> None:
@@ -425,7 +430,7 @@ class Simulation:
             "pump_pressure": d.p_pump,
             "lift_pressure": d.p_lift,
             "tilt_pressure": d.p_tilt,
-            "tractive_force": self._wheel_torque / ld.R,
+            "tractive_force": self._traction,
             "digging_force": self._dig,
             "payload_mass": payload,
             "delivered_mass": self.delivered,
