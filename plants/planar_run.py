@@ -39,6 +39,7 @@ LANE_IN_DEG = 40.0  # come back: driving forward at the pile, heading within thi
 LANE_IN_MIN, LANE_IN_MAX = 0.3, 4.0  # ... with the edge this far (m) from the toe
 V_BOUND = 15.0  # m/s: free fall from 5 m is 9.9 m/s, plus the machine's top speed in F1 (1.9 m/s)
 STOP_TOL = math.radians(1.5)
+FORCE_TAU = 0.1  # s, low-pass of digging_force and tractive_force
 
 
 class Simulation:
@@ -119,7 +120,11 @@ class Simulation:
             space.step(dts)
             self._lift_tq = ld.lift_motor.impulse / dts
             self._tilt_tq = ld.tilt_motor.impulse / dts
-        self._dig, self._traction = self._contact_forces(dts)
+        dig, trac = self._contact_forces(dts)
+        # contact impulses of one sub-step spike on every impact: report them low-passed over 0.1 s
+        a = 1.0 - math.exp(-h / FORCE_TAU)
+        self._dig += a * (dig - self._dig)
+        self._traction += a * (trac - self._traction)
         self.k += 1
         self.t = self.k * h if abs(self.k * h - (self.t + h)) < 1e-9 else self.t + h
         v = self._speed()
