@@ -1,0 +1,230 @@
+"""Numbers of docs/validation.md that no ruledsl command prints: soft bands, energy balance, hydraulic cycle.
+
+Usage, from the repo root, after the runs of docs/validation.md:
+
+    python docs/validation/measure.py /tmp/val/medium /tmp/val/weak
+
+For every run directory (``timeseries.parquet`` + ``summary.json`` of ``ruledsl run``) and every
+cycle it prints what section 8 of the reference sheet asks for beyond the summary's KPIs: the dig
+share of the cycle, the pile-entry, reverse and to-truck speeds, the highest speed driving in F1 (out of the pile), the
+highest rimpull and wheel slip with the edge in the pile, the engine speeds while the engine gave
+more than 150 kW in the pile, the hydraulic share of the engine output during the fill, the fuel
+efficiency in t/L and the mean throttle; then the energy balance of each cycle and of the whole run
+(engine work against drive train + hydraulics + the change of the engine's kinetic energy), from the
+50 Hz telemetry with the same left Riemann sum as ``plants/report.py``.  Last, the empty-bucket
+hydraulic cycle (raise + dump + lower at full throttle, standing) on the lumped plant, timed the way
+``tests/plants/test_lumped.py::test_empty_hydraulic_cycle_time_in_band`` times it.
+
+With ``--sensitivity DIR`` it only prints the steady-cycle KPIs of the ``full_fill`` runs under
+DIR (the loop that makes them is in docs/validation.md).
+
+Nothing here is asserted: the tests assert; this script only prints the measured values.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[2]
+if str(ROOT) not in sys.path:  # the scripted operator of the plant tests lives in tests/plants
+    sys.path.insert(0, str(ROOT))
+
+KMH = 3.6
+RPM = 60.0 / (2.0 * 3.141592653589793)
+
+
+def _load(run_dir: Path) -> tuple[Any, dict, dict]:
+    """The run's telemetry, summary and config (the machine as run, after --machine and --set)."""
+    import pandas as pd
+
+    df = pd.read_parquet(run_dir / "timeseries.parquet")
+    summary = json.loads((run_dir / "summary.json").read_text())
+    config = json.loads((run_dir / "config.json").read_text())
+    return df, summary, config
+
+
+def cycle_extras(c: Any, kpi: dict, machine: dict, h: float) -> dict[str, float]:
+    """Soft-band values of one cycle's rows ``c``; ``kpi`` is that cycle's entry of summary.json."""
+    import numpy as np
+
+    t = c["t"].to_numpy(float)
+    speed = c["speed"].to_numpy(float)
+    inside = c["edge_in_pile"].to_numpy(float) > 0.5
+    idx = np.flatnonzero(inside)
+    first, last = int(idx[0]), int(idx[-1])
+    pile = slice(first, last + 1)
+    phase = c["phase"].to_numpy(str)
+    gear = c["gear"].to_numpy(str)
+    p_eng = c["power_engine"].to_numpy(float)
+    p_hyd = c["power_hydraulics"].to_numpy(float)
+    rpm = c["engine_speed"].to_numpy(float) * RPM
+    lugging = p_eng[pile] > 150e3
+    fuel_l = kpi["fuel_g"] / 1e3 / (machine["engine"]["diesel_density_kg_per_m3"] / 1e3)
+    return {
+        "dig_share": kpi["fill_time_s"] / kpi["cycle_time_s"],
+        "entry_kmh": float(speed[first]) * KMH,
+        "reverse_kmh": float(np.max(np.abs(speed[np.isin(phase, ["reverse_from_pile", "reverse_from_truck"])]))) * KMH,
+        "to_truck_kmh": float(np.max(speed[phase == "to_truck"])) * KMH,
+        "F1_drive_kmh": float(np.max(speed[(gear == "F1") & ~np.isin(phase, ["approach", "fill"])])) * KMH,
+        "rimpull_pile_kN": float(np.max(c["tractive_force"].to_numpy(float)[pile])) / 1e3,
+        "slip_pile": float(np.max(np.abs(c["wheel_slip"].to_numpy(float)[pile]))),
+        "lug_rpm_min": float(np.min(rpm[pile][lugging])) if lugging.any() else float("nan"),
+        "lug_rpm_max": float(np.max(rpm[pile][lugging])) if lugging.any() else float("nan"),
+        "rpm_at_peak": float(rpm[pile][int(np.argmax(p_eng[pile]))]),
+        "hyd_share_fill": float(np.sum(p_hyd[pile]) / np.sum(p_eng[pile])),
+        "t_per_L": kpi["payload_kg"] / 1e3 / fuel_l,
+        "fuel_L": fuel_l,
+        "mean_throttle": float(np.mean(c["throttle"].to_numpy(float))),
+        "mean_throttle_fill": float(np.mean(c["throttle"].to_numpy(float)[pile])),
+        "fill_s": float(t[last] + h - t[first]),
+    }
+
+
+def energy_balance(c: Any, inertia: float, h: float, w_end: float) -> dict[str, float]:
+    """Engine work and where it went over rows ``c`` (J); ``w_end`` the engine speed after the last row."""
+    import numpy as np
+
+    e = {k: float(np.sum(c[col].to_numpy(float)) * h)
+         for k, col in (("engine", "power_engine"), ("drive", "power_drivetrain"), ("hyd", "power_hydraulics"))}
+    w0 = float(c["engine_speed"].iloc[0])
+    e["kinetic"] = 0.5 * inertia * (w_end * w_end - w0 * w0)
+    e["residual"] = e["engine"] - e["drive"] - e["hyd"] - e["kinetic"]
+    e["residual_rel"] = e["residual"] / e["engine"]
+    return e
+
+
+def report_run(run_dir: Path) -> None:
+    """Print the soft-band values and the energy balance of every cycle of one run."""
+    df, summary, config = _load(run_dir)
+    machine = config["machine"]
+    h = 1.0 / summary["rate_hz"]
+    inertia = machine["engine"]["inertia_kgm2"]
+    print(f"\n== {run_dir}  (machine {summary['machine']})")
+    rows, balance = [], []
+    for kpi in summary["cycles"]:
+        mask = df["cycle"] == kpi["cycle"]
+        c = df[mask]
+        after = df.index[mask][-1] + 1
+        w_end = float(df["engine_speed"].iloc[after]) if after < len(df) else float(c["engine_speed"].iloc[-1])
+        rows.append((kpi["cycle"], cycle_extras(c, kpi, machine, h)))
+        balance.append((kpi["cycle"], energy_balance(c, inertia, h, w_end)))
+    keys = list(rows[0][1])
+    print("cycle " + " ".join(f"{k:>18}" for k in keys))
+    for n, r in rows:
+        print(f"{n:<5} " + " ".join(f"{r[k]:18.3f}" for k in keys))
+    print("energy balance, kJ: engine = drive train + hydraulics + engine kinetic energy change + residual")
+    for n, e in balance:
+        print(f"cycle {n}: {e['engine'] / 1e3:9.2f} = {e['drive'] / 1e3:9.2f} + {e['hyd'] / 1e3:8.2f} + "
+              f"{e['kinetic'] / 1e3:6.2f} + {e['residual'] / 1e3:6.2f}  (residual {100 * e['residual_rel']:+.3f} %)")
+    whole = energy_balance(df, inertia, h, float(df["engine_speed"].iloc[-1]))
+    print(f"whole run: {whole['engine'] / 1e3:9.2f} = {whole['drive'] / 1e3:9.2f} + {whole['hyd'] / 1e3:8.2f} + "
+          f"{whole['kinetic'] / 1e3:6.2f} + {whole['residual'] / 1e3:6.2f}  (residual {100 * whole['residual_rel']:+.3f} %)")
+
+
+def empty_hydraulic_cycle() -> tuple[float, list[float]]:
+    """Raise + dump + lower with the empty bucket, standing at full throttle: (total s, [raise, dump, lower])."""
+    from plants.lumped import LumpedPlant
+    from plants.machine import Machine, Site
+
+    def u(**kw: float) -> dict:
+        out = {"throttle": 1.0, "brake": 0.0, "steer": 0.0, "lift": 0.0, "tilt": 0.0, "gear": "N"}
+        out.update(kw)
+        return out
+
+    h = 0.02
+    plant = LumpedPlant()
+    r = plant.reset(Machine(), Site())
+    for _ in range(200):  # roll the bucket back fully (SAE: the dump time starts there) and spin up
+        r = plant.step(u(tilt=1.0), h)
+    start, parts = r.t, []
+    for inputs, done in ((u(lift=1.0), "lift_at_top"), (u(tilt=-1.0), "bucket_dumped"), (u(lift=-1.0), "lift_at_bottom")):
+        t0 = r.t
+        for _ in range(2000):
+            r = plant.step(inputs, h)
+            if r.signals[done]:
+                break
+        parts.append(r.t - t0)
+    return r.t - start, parts
+
+
+def scripted_cycle_balance() -> dict[str, float]:
+    """The energy balance that ``tests/plants/test_lumped.py`` asserts, on the same scripted cycle.
+
+    The test integrates the 50 Hz telemetry with the trapezoid rule and, independently, takes the
+    plant's own integrals (states 13-15, ``info``); both residuals are returned, relative to the
+    engine work.
+    """
+    import itertools
+
+    from plants.lumped import LumpedPlant
+    from plants.machine import Machine, Site
+    from tests.plants.scripted import run_cycle
+
+    res, _op, _inputs = run_cycle(LumpedPlant(), Machine(), Site())
+    j = Machine().engine.inertia_kgm2
+
+    def integral(name: str) -> float:
+        return sum(0.5 * (a.telemetry[name] + b.telemetry[name]) * (b.t - a.t) for a, b in itertools.pairwise(res))
+
+    w0, w1 = res[0].signals["engine_speed"], res[-1].signals["engine_speed"]
+    d_kin = 0.5 * j * (w1 * w1 - w0 * w0)
+    e_eng = integral("power_engine")
+    info = res[-1].info
+    return {
+        "duration_s": res[-1].t,
+        "engine_kJ": e_eng / 1e3,
+        "sampled_residual": (e_eng - integral("power_drivetrain") - integral("power_hydraulics") - d_kin) / e_eng,
+        "plant_residual": (info["energy_engine_J"] - info["energy_drivetrain_J"] - info["energy_hydraulics_J"]
+                           - d_kin) / info["energy_engine_J"],
+    }
+
+
+def sensitivity(sweep_dir: Path) -> None:
+    """Steady-cycle means (cycles 2 on) of every run under ``sweep_dir``, by ``full_fill`` and machine.
+
+    Each run is a sub-directory written by ``ruledsl run --param full_fill=F --out DIR/<machine>-F``;
+    the weak machine's change against ``medium`` at the same ``full_fill`` closes each row.
+    """
+    keys = ("cycle_time_s", "fill_time_s", "payload_kg", "fuel_g", "fuel_per_tonne_g", "mean_engine_speed_rpm")
+    table: dict[float, dict[str, dict[str, float]]] = {}
+    for summary_file in sorted(sweep_dir.glob("*/summary.json")):
+        s = json.loads(summary_file.read_text())
+        if not s["completed"]:
+            print(f"{summary_file.parent.name}: failed: {s['failure']}")
+            continue
+        steady = s["cycles"][1:]
+        mean = {k: sum(c[k] for c in steady) / len(steady) for k in keys}
+        mean["t_per_h"] = mean["payload_kg"] / 1e3 / mean["cycle_time_s"] * 3600.0
+        table.setdefault(s["params"]["full_fill"], {})[s["machine"]] = mean
+    cols = (*keys, "t_per_h")
+    print("full_fill machine                " + " ".join(f"{k:>21}" for k in cols))
+    for ff in sorted(table):
+        runs = table[ff]
+        for name, m in sorted(runs.items()):
+            print(f"{ff:<9.2f} {name:<22} " + " ".join(f"{m[k]:21.2f}" for k in cols))
+        if {"medium", "medium-weak-converter"} <= set(runs):
+            base, weak = runs["medium"], runs["medium-weak-converter"]
+            print(f"{'':9} {'weak vs medium, %':<22} "
+                  + " ".join(f"{100 * (weak[k] - base[k]) / base[k]:+21.1f}" for k in cols))
+
+
+def main(argv: list[str]) -> int:
+    if argv[:1] == ["--sensitivity"]:
+        sensitivity(Path(argv[1]))
+        return 0
+    for arg in argv:
+        report_run(Path(arg))
+    b = scripted_cycle_balance()
+    print(f"\nscripted cycle of tests/plants/test_lumped.py ({b['duration_s']:.1f} s, engine work "
+          f"{b['engine_kJ']:.0f} kJ): residual {100 * b['sampled_residual']:+.4f} % from the sampled "
+          f"telemetry (trapezoid), {100 * b['plant_residual']:+.4f} % from the plant's integrals")
+    total, (up, dump, down) = empty_hydraulic_cycle()
+    print(f"\nempty hydraulic cycle: {total:.2f} s = raise {up:.2f} + dump {dump:.2f} + lower {down:.2f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
