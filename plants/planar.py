@@ -10,7 +10,8 @@ Modules: :mod:`plants.planar_pile` (build, settle, cache), :mod:`plants.planar_w
 lanes, batch reads), :mod:`plants.planar_machine` (bodies and joints), :mod:`plants.planar_drive`
 (engine, converter, transmission, pump), :mod:`plants.planar_topview` (heading, V-pattern),
 :mod:`plants.planar_run` (one operator step: sub-steps, accounting, failures, signals),
-:mod:`plants.planar_view` (snapshot and animation).  Building the spec imports none of them, so
+:mod:`plants.planar_view` (snapshot and animation).  The KPIs are the wheel-loader ones of
+:mod:`plants.report` plus ``particles``.  Building the spec imports none of them, so
 ``ruledsl check`` does not import pymunk.
 """
 
@@ -24,7 +25,7 @@ from ruledsl.plant import StepResult, validate_inputs, validate_step
 
 from .contract import wheel_loader_spec
 
-__all__ = ["PlanarPlant"]
+__all__ = ["PlanarPlant", "cycle_kpis"]
 
 DOC = ("2-D side view in pymunk: chassis on two driven wheels, lift arm and bucket on pivots with "
        "force-capped hydraulic actuators, digging a settled pile of >= 2,000 particles")
@@ -40,7 +41,7 @@ class PlanarPlant:
     little, so ``sleep=False`` is the reference); ``use_cache``: load and store settled piles (on).
     """
 
-    spec = wheel_loader_spec("planar", max_step=0.05, doc=DOC, kpis="plants.planar_report:cycle_kpis")
+    spec = wheel_loader_spec("planar", max_step=0.05, doc=DOC, kpis="plants.planar:cycle_kpis")
 
     def __init__(self, *, animate: bool = False, particles: int | None = None, dt: float = 1 / 240,
                  iterations: int = 10, sleep: bool = True, use_cache: bool = True,
@@ -105,3 +106,16 @@ class PlanarPlant:
         if self._sim is None:
             return {}
         return self._sim.summary_extra()
+
+
+def cycle_kpis(df_cycle, *, machine, site, rate: float) -> dict[str, float | None]:
+    """:func:`plants.report.cycle_kpis` and ``particles`` (the pile's size, ``site.pile.particles``).
+
+    The runner averages every numeric per-cycle KPI into ``summary.json``, so ``particles`` appears
+    there beside the lumped plant's keys.
+    """
+    from .report import cycle_kpis as wheel_loader_kpis
+
+    out = dict(wheel_loader_kpis(df_cycle, machine=machine, site=site, rate=rate))
+    out["particles"] = int(site.pile.particles)
+    return out
