@@ -96,6 +96,23 @@ def energy_balance(c: Any, inertia: float, h: float, w_end: float) -> dict[str, 
     return e
 
 
+def load_duty_cells(df: Any, machine: dict, h: float, top: int = 6) -> list[tuple[float, float, float, str]]:
+    """The most-visited cells of the load duty (50 rpm x 0.05 of the peak full-load torque).
+
+    Returns ``(rpm, torque fraction, seconds, phase with most time there)``, longest first: what
+    the hot spots of ``load_duty.png`` are.
+    """
+    import numpy as np
+
+    rpm = np.floor(df["engine_speed"].to_numpy(float) * RPM / 50.0) * 50.0
+    frac = np.round(df["engine_torque"].to_numpy(float) / max(machine["engine"]["full_load_Nm"]) * 20.0) / 20.0
+    cells = df.assign(_rpm=rpm, _frac=frac).groupby(["_rpm", "_frac"])
+    out = []
+    for (r, f), rows in sorted(cells, key=lambda kv: -len(kv[1]))[:top]:
+        out.append((float(r), float(f), len(rows) * h, str(rows["phase"].value_counts().index[0])))
+    return out
+
+
 def report_run(run_dir: Path) -> None:
     """Print the soft-band values and the energy balance of every cycle of one run."""
     df, summary, config = _load(run_dir)
@@ -119,6 +136,8 @@ def report_run(run_dir: Path) -> None:
     for n, e in balance:
         print(f"cycle {n}: {e['engine'] / 1e3:9.2f} = {e['drive'] / 1e3:9.2f} + {e['hyd'] / 1e3:8.2f} + "
               f"{e['kinetic'] / 1e3:6.2f} + {e['residual'] / 1e3:6.2f}  (residual {100 * e['residual_rel']:+.3f} %)")
+    print("load duty, most-visited cells (rpm from, torque / peak full-load torque, s, main phase):")
+    print("  " + "; ".join(f"{r:.0f} rpm {f:.2f} {sec:.1f} s {ph}" for r, f, sec, ph in load_duty_cells(df, machine, h)))
     whole = energy_balance(df, inertia, h, float(df["engine_speed"].iloc[-1]))
     print(f"whole run: {whole['engine'] / 1e3:9.2f} = {whole['drive'] / 1e3:9.2f} + {whole['hyd'] / 1e3:8.2f} + "
           f"{whole['kinetic'] / 1e3:6.2f} + {whole['residual'] / 1e3:6.2f}  (residual {100 * whole['residual_rel']:+.3f} %)")
