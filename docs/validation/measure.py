@@ -113,6 +113,45 @@ def load_duty_cells(df: Any, machine: dict, h: float, top: int = 6) -> list[tupl
     return out
 
 
+def run_extremes(df: Any, machine: dict, h: float) -> dict[str, float | str]:
+    """Whole-run figures the figure texts quote: motored time, time near rated power, low engine speeds, peaks."""
+    import numpy as np
+
+    rpm = df["engine_speed"].to_numpy(float) * RPM
+    p_hyd, p_dt = df["power_hydraulics"].to_numpy(float), df["power_drivetrain"].to_numpy(float)
+    phase = df["phase"].to_numpy(str)
+    low_idle = machine["engine"]["low_idle_rpm"]
+    return {
+        "motored_s": float(np.sum(df["engine_torque"].to_numpy(float) < 0.0)) * h,
+        "share_above_90pct_rated": float(np.mean(df["power_engine"].to_numpy(float) > 0.9 * machine["engine"]["rated_power_W"])),
+        "min_rpm": float(np.min(rpm)),
+        "below_low_idle_s": float(np.sum(rpm < low_idle)) * h,
+        "max_hydraulics_kW": float(np.max(p_hyd)) / 1e3,
+        "max_hydraulics_phase": str(phase[int(np.argmax(p_hyd))]),
+        "min_drivetrain_kW": float(np.min(p_dt)) / 1e3,
+        "min_drivetrain_phase": str(phase[int(np.argmax(-p_dt))]),
+    }
+
+
+def stall_in_fill(c: Any, h: float) -> dict[str, float] | None:
+    """The breakout rule's stall in one cycle's ``fill`` phase (the ruleset's ``op.stalled`` value), or None."""
+    import numpy as np
+
+    if "op.stalled" not in c.columns:
+        return None
+    f = c[c["phase"] == "fill"]
+    stalled = f["op.stalled"].fillna(0.0).to_numpy(float) > 0.5
+    fill = f["bucket_fill"].to_numpy(float)
+    if not stalled.any():
+        return None
+    return {
+        "fill_at_stall": float(fill[np.flatnonzero(stalled)[0]]),
+        "stalled_s": float(np.sum(stalled)) * h,
+        "fill_at_end": float(fill[-1]),
+        "max_throttle": float(np.max(f["throttle"].to_numpy(float))),
+    }
+
+
 def report_run(run_dir: Path) -> None:
     """Print the soft-band values and the energy balance of every cycle of one run."""
     df, summary, config = _load(run_dir)
@@ -127,6 +166,9 @@ def report_run(run_dir: Path) -> None:
         after = df.index[mask][-1] + 1
         w_end = float(df["engine_speed"].iloc[after]) if after < len(df) else float(c["engine_speed"].iloc[-1])
         rows.append((kpi["cycle"], cycle_extras(c, kpi, machine, h)))
+        st = stall_in_fill(c, h)
+        if st is not None:
+            print(f"cycle {kpi['cycle']} stall in the fill phase: " + ", ".join(f"{k} {v:.3f}" for k, v in st.items()))
         balance.append((kpi["cycle"], energy_balance(c, inertia, h, w_end)))
     keys = list(rows[0][1])
     print("cycle " + " ".join(f"{k:>18}" for k in keys))
@@ -136,6 +178,8 @@ def report_run(run_dir: Path) -> None:
     for n, e in balance:
         print(f"cycle {n}: {e['engine'] / 1e3:9.2f} = {e['drive'] / 1e3:9.2f} + {e['hyd'] / 1e3:8.2f} + "
               f"{e['kinetic'] / 1e3:6.2f} + {e['residual'] / 1e3:6.2f}  (residual {100 * e['residual_rel']:+.3f} %)")
+    print("run figures: " + ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}"
+                                    for k, v in run_extremes(df, machine, h).items()))
     print("load duty, most-visited cells (rpm from, torque / peak full-load torque, s, main phase):")
     print("  " + "; ".join(f"{r:.0f} rpm {f:.2f} {sec:.1f} s {ph}" for r, f, sec, ph in load_duty_cells(df, machine, h)))
     whole = energy_balance(df, inertia, h, float(df["engine_speed"].iloc[-1]))
