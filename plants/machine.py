@@ -175,7 +175,7 @@ class Pile(_Model):
     wall_friction_deg: float = Field(25.0, ge=0, lt=90)  # soil-steel
     cohesion_Pa: float = Field(0.0, ge=0)
     particle_radius_m: float = Field(0.05, gt=0)  # planar plant
-    particle_friction: float = Field(0.6, ge=0)  # planar plant
+    particle_friction: float = Field(0.4, ge=0)  # planar plant: calibrated so the settled pile holds slope_deg (0.3 slumps to 33 deg)
     particles: int = Field(2000, ge=0)  # planar plant
 
 
