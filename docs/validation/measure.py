@@ -144,8 +144,12 @@ def stall_in_fill(c: Any, h: float) -> dict[str, float] | None:
     fill = f["bucket_fill"].to_numpy(float)
     if not stalled.any():
         return None
+    starts = np.flatnonzero(stalled[1:] & ~stalled[:-1]) + 1
+    starts = np.concatenate(([0], starts)) if stalled[0] else starts
     return {
+        "stalls": float(len(starts)),
         "fill_at_stall": float(fill[np.flatnonzero(stalled)[0]]),
+        "fill_at_last_stall": float(fill[starts[-1]]),
         "stalled_s": float(np.sum(stalled)) * h,
         "fill_at_end": float(fill[-1]),
         "max_throttle": float(np.max(f["throttle"].to_numpy(float))),
