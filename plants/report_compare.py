@@ -7,11 +7,10 @@
   that speed), one colour per machine, with each machine's time-weighted mean operating point;
 * ``engine_speed_hist.png``: the share of time spent at each engine speed, per machine.
 
-Normalisation: the full-load torque comes from the machine's own curve
-(``engine.full_load_rpm`` / ``engine.full_load_Nm``, linear between points).  Where that curve
-is below 5 % of its peak (at and near high idle) the ratio means nothing and the point is left
-out of the load-duty chart (and counted in its legend).  Time series are SI: ``engine_speed`` in
-rad/s, ``engine_torque`` in N*m; the charts show rpm.
+Normalisation is the one of ``load_duty.png`` (``plants.report.engine_operating_points``): engine
+torque over the peak of the machine's own full-load curve, so the full-load curve keeps its shape
+on the chart and every operating point (engine braking near high idle included) is shown.  Time
+series are SI: ``engine_speed`` in rad/s, ``engine_torque`` in N*m; the charts show rpm.
 """
 
 from __future__ import annotations
@@ -21,40 +20,29 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-__all__ = ["MIN_FULL_LOAD_FRACTION", "RAD_S_TO_RPM", "draw_comparison", "full_load_torque", "load_duty"]
+from ruledsl.report.figures import save_figure
 
-RAD_S_TO_RPM = 60.0 / (2.0 * math.pi)
-MIN_FULL_LOAD_FRACTION = 0.05
+from .report import RAD_S_TO_RPM, engine_operating_points, full_load_torque, peak_full_load_torque
+
+__all__ = ["draw_comparison", "load_duty"]
 
 
-def full_load_torque(engine: Any, rpm):
-    """The full-load torque (N*m) at ``rpm`` from the engine's curve; 0 outside the curve."""
+def load_duty(df, machine: Any):
+    """(rpm, torque / peak full-load torque) of every row with finite values."""
     import numpy as np
 
-    return np.interp(np.asarray(rpm, dtype=float), engine.full_load_rpm, engine.full_load_Nm, left=0.0, right=0.0)
+    rpm, norm = engine_operating_points(df, machine)
+    ok = np.isfinite(rpm) & np.isfinite(norm)
+    return rpm[ok], norm[ok]
 
 
-def load_duty(df, engine: Any):
-    """(rpm, normalised torque) of every row where the full-load curve is meaningful.
-
-    Returns two numpy arrays of the same length and the number of rows left out.
-    """
-    import numpy as np
-
-    rpm = df["engine_speed"].to_numpy(dtype=float) * RAD_S_TO_RPM
-    torque = df["engine_torque"].to_numpy(dtype=float)
-    full = full_load_torque(engine, rpm)
-    ok = (full >= MIN_FULL_LOAD_FRACTION * max(engine.full_load_Nm)) & np.isfinite(torque)
-    return rpm[ok], torque[ok] / full[ok], int((~ok).sum())
-
-
-def _engine_of(machines: Mapping[str, Any] | None, name: str) -> Any:
+def _machine_of(machines: Mapping[str, Any] | None, name: str) -> Any:
     m = (machines or {}).get(name)
     if m is not None and getattr(m, "engine", None) is not None:
-        return m.engine
-    from .machine import Engine
+        return m
+    from .machine import Machine
 
-    return Engine()  # the default engine: only when the caller gave no machine for this run
+    return Machine()  # the default machine: only when the caller gave none for this run
 
 
 def draw_comparison(dfs: Mapping[str, Any], summaries: Mapping[str, Mapping[str, Any] | None], out_dir,
@@ -72,32 +60,37 @@ def draw_comparison(dfs: Mapping[str, Any], summaries: Mapping[str, Mapping[str,
     paths: list[Path] = []
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
 
-    fig, ax = plt.subplots(figsize=(7.0, 4.6))
-    lo, hi = math.inf, -math.inf
+    fig, ax = plt.subplots(figsize=(9.0, 4.6))
+    lo, hi, y_lo = math.inf, -math.inf, 0.0
+    curves: list[tuple] = []
     for i, name in enumerate(names):
-        engine = _engine_of(machines, name)
-        rpm, norm, dropped = load_duty(dfs[name], engine)
+        machine = _machine_of(machines, name)
+        rpm, norm = load_duty(dfs[name], machine)
         c = colours[i % len(colours)]
-        label = name + (f" ({dropped} points at high idle left out)" if dropped else "")
-        ax.scatter(rpm, norm, s=4, alpha=0.35, color=c, label=label, linewidths=0)
+        ax.scatter(rpm, norm, s=4, alpha=0.35, color=c, label=name, linewidths=0)
         if len(rpm):
             ax.plot([rpm.mean()], [norm.mean()], marker="X", ms=9, color=c, mec="k", ls="none",
                     label=f"{name}: mean {rpm.mean():.0f} rpm, {100 * norm.mean():.0f} %")
-        lo, hi = min(lo, engine.low_idle_rpm), max(hi, engine.high_idle_rpm)
-    ax.axhline(1.0, color="k", lw=0.8, ls="--")
+            y_lo = min(y_lo, float(norm.min()))
+        e = machine.engine
+        key = (tuple(e.full_load_rpm), tuple(e.full_load_Nm))
+        if key not in curves:  # machines sharing an engine share one curve
+            curves.append(key)
+            curve_rpm = np.linspace(e.full_load_rpm[0], e.full_load_rpm[-1], 200)
+            ax.plot(curve_rpm, full_load_torque(machine, curve_rpm) / peak_full_load_torque(machine),
+                    color="k" if len(curves) == 1 else c, lw=1.2, label=f"full-load curve ({name})")
+        lo, hi = min(lo, e.low_idle_rpm), max(hi, e.high_idle_rpm)
     if math.isfinite(lo):
-        ax.set_xlim(lo - 100, hi + 100)
-    ax.set_ylim(-0.2, 1.15)
+        ax.set_xlim(lo - 150, hi + 100)
+    ax.set_ylim(min(-0.2, y_lo - 0.05), 1.15)
+    ax.axhline(0.0, color="0.5", lw=0.6)
     ax.set_xlabel("engine speed [rpm]")
-    ax.set_ylabel("engine torque / full-load torque [-]")
+    ax.set_ylabel("engine torque / peak full-load torque [-]")
     ax.set_title("Engine load duty, same rules on each machine")
-    ax.legend(fontsize=7, loc="lower left", framealpha=0.9)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), framealpha=0.9)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    p = out / "load_duty_compare.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    paths.append(p)
+    paths.append(save_figure(fig, out / "load_duty_compare.png"))
 
     fig, ax = plt.subplots(figsize=(7.0, 4.0))
     all_rpm = [dfs[n]["engine_speed"].to_numpy(dtype=float) * RAD_S_TO_RPM for n in names]
@@ -116,8 +109,5 @@ def draw_comparison(dfs: Mapping[str, Any], summaries: Mapping[str, Mapping[str,
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    p = out / "engine_speed_hist.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    paths.append(p)
+    paths.append(save_figure(fig, out / "engine_speed_hist.png"))
     return paths

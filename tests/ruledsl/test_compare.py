@@ -14,8 +14,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from plants.machine import Engine
-from plants.report_compare import RAD_S_TO_RPM, draw_comparison, full_load_torque, load_duty
+from plants.machine import Machine
+from plants.report import RAD_S_TO_RPM, full_load_torque
+from plants.report_compare import draw_comparison, load_duty
 from ruledsl.cli import main
 from ruledsl.compare import compare, comparison_markdown, kpi_table, machine_labels
 from ruledsl.errors import ConfigError, UsageError
@@ -110,23 +111,20 @@ def test_kpi_table_orders_kpis_adds_fuel_per_tonne_and_skips_run_facts():
 # The wheel-loader comparison figures
 
 
-def test_load_duty_normalises_by_the_full_load_curve():
-    e = Engine()  # full load 1050 N m at 1400 rpm, 930 at 1800, 0 at 2100 (high idle)
-    assert full_load_torque(e, [1400.0, 1500.0])[0] == pytest.approx(1050.0)
-    assert full_load_torque(e, [1500.0])[0] == pytest.approx((1050.0 + 1020.0) / 2)
-    w = [1400 / RAD_S_TO_RPM, 1800 / RAD_S_TO_RPM, 2100 / RAD_S_TO_RPM, 1500 / RAD_S_TO_RPM]
-    df = pd.DataFrame({"engine_speed": w, "engine_torque": [525.0, 930.0, 10.0, -103.5]})
-    rpm, norm, dropped = load_duty(df, e)
-    assert dropped == 1  # at high idle the full-load torque is 0: no ratio
-    assert rpm == pytest.approx([1400.0, 1800.0, 1500.0])
-    assert norm == pytest.approx([0.5, 1.0, -0.1])  # -103.5 / 1035 (engine braking)
+def test_load_duty_normalises_by_the_peak_of_the_full_load_curve():
+    m = Machine()  # full-load curve peaks at 1050 N m (1400 rpm); 0 at 2100 rpm (high idle)
+    w = [1400 / RAD_S_TO_RPM, 1800 / RAD_S_TO_RPM, 2100 / RAD_S_TO_RPM, 1500 / RAD_S_TO_RPM, float("nan")]
+    df = pd.DataFrame({"engine_speed": w, "engine_torque": [525.0, 930.0, 10.0, -105.0, 1.0]})
+    rpm, norm = load_duty(df, m)
+    assert rpm == pytest.approx([1400.0, 1800.0, 2100.0, 1500.0])  # the NaN row is left out
+    assert norm == pytest.approx([0.5, 930 / 1050, 10 / 1050, -0.1])  # engine braking stays visible
 
 
 def test_draw_comparison_writes_both_figures(tmp_path):
     def frame(rpm0):
         rpm = [rpm0 + 10 * k for k in range(60)]
         return pd.DataFrame({"engine_speed": [r / RAD_S_TO_RPM for r in rpm],
-                             "engine_torque": [0.8 * full_load_torque(Engine(), [r])[0] for r in rpm]})
+                             "engine_torque": [0.8 * full_load_torque(Machine(), [r])[0] for r in rpm]})
 
     paths = draw_comparison({"medium": frame(1000), "weak": frame(1300)}, {"medium": {}, "weak": {}}, tmp_path,
                             machines={})
