@@ -21,11 +21,12 @@ import hashlib
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from ruledsl.record import atomic_write
 
 __all__ = ["PILE_FORMAT", "PileParams", "PileState", "build_pile", "cache_dir", "pile_params"]
 
@@ -200,20 +201,12 @@ def _settle(pp: PileParams) -> PileState:
 
 
 def _save(state: PileState, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as f:  # a file object: np.savez would append ".npz" to a bare name
             np.savez(f, pos=state.pos, vel=state.vel, radius=state.radius, mass=state.mass,
                      meta=np.array([state.back_wall_x, state.packing, state.settle_time]))
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # the mode a plain open() gives (mkstemp makes 0600)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+
+    atomic_write(path, write)
 
 
 def _load(pp: PileParams, path: Path) -> PileState | None:

@@ -12,10 +12,11 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from ruledsl.record import atomic_write
 
 __all__ = ["MAX_FRAMES", "write_artifacts"]
 
@@ -105,21 +106,6 @@ def _limits(frames: list[dict]) -> tuple[tuple[float, float], tuple[float, float
     return (x0, x1), (-0.5, max(top, 5.5) + 0.5)
 
 
-def _atomic(path: Path, write) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix="." + path.stem + "-", suffix=path.suffix)
-    os.close(fd)
-    try:
-        write(tmp)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # the mode a plain open() gives (mkstemp makes 0600)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def write_artifacts(sim, out_dir: Path, *, animate: bool) -> list[Path]:
     """Write the snapshot (always) and the animation (when ``animate``); return the paths."""
     os.environ.setdefault("MPLBACKEND", "Agg")
@@ -141,7 +127,7 @@ def write_artifacts(sim, out_dir: Path, *, animate: bool) -> list[Path]:
         _draw(fig, snap, geom, _phase_at(ph, snap["t"]) + "  (deepest point of the dig)",
               (ex - 9.0, ex + 7.0), (-0.5, 6.0))
         path = out_dir / "planar_snapshot.png"
-        _atomic(path, lambda tmp: fig.savefig(tmp, format="png"))
+        atomic_write(path, lambda tmp: fig.savefig(tmp, format="png"))
         written.append(path)
         frames = list(sim.frames)
         if animate and frames:
@@ -158,7 +144,7 @@ def write_artifacts(sim, out_dir: Path, *, animate: bool) -> list[Path]:
 
             anim = FuncAnimation(fig, update, frames=len(frames), blit=False)
             gif = out_dir / "animation.gif"
-            _atomic(gif, lambda tmp: anim.save(tmp, writer=PillowWriter(fps=fps)))
+            atomic_write(gif, lambda tmp: anim.save(tmp, writer=PillowWriter(fps=fps)))
             written.append(gif)
     finally:
         plt.close(fig)
