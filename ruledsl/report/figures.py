@@ -68,18 +68,13 @@ def save_figure(fig: Any, path: str | os.PathLike[str]) -> Path:
     The figure is closed even when saving fails, so a sweep drawing thousands of figures does not
     leak memory.  The temporary file is removed on failure.
     """
+    from ..record import atomic_write
+
     plt = pyplot()
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
     try:
-        fig.savefig(tmp, format="png", dpi=DPI, metadata={"Software": None})
-        os.replace(tmp, target)
+        return atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=DPI, metadata={"Software": None}))
     finally:
         plt.close(fig)
-        if tmp.exists():
-            tmp.unlink()
-    return target
 
 
 def finite(values: Any) -> Any:
