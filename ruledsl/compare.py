@@ -36,7 +36,7 @@ KPI_ORDER = (
     "energy_drivetrain_kJ", "energy_hydraulics_kJ", "mean_engine_speed_rpm",
 )
 # Summary values that describe the run (or the computer) rather than measure the machine.
-NOT_KPIS = ("seed", "rate_hz", "completed", "cycles_requested", "rows", "real_time_factor",
+NOT_KPIS = ("seed", "rate_hz", "completed", "cycles_requested", "rows", "real_time_factor", "real_time_factor_run",
             "operability.dead_band")
 NOT_KPI_PREFIXES = ("wall_time", "summary.wall_time", "params.", "n_outputs", "n_figures", "n_artifacts")
 

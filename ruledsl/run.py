@@ -403,7 +403,10 @@ def _summarise(rec, st: _State, spec: RunSpec, pspec, compiled, machine, site, p
     summary["wall_time_s"] = time.perf_counter() - wall0
     summary["wall_time_setup_s"] = st.setup_wall_s  # plant, configs, ruleset, params
     summary["wall_time_loop_s"] = st.loop_wall_s
+    # simulated time over the co-simulation loop's wall time (plant + operator + recorder) ...
     summary["real_time_factor"] = sim / st.loop_wall_s if st.loop_wall_s > 0 else None
+    # ... and over the whole call (setup, lazy imports in a fresh process, writing the data files)
+    summary["real_time_factor_run"] = sim / summary["wall_time_s"] if summary["wall_time_s"] > 0 else None
     summary["rows"] = len(df)
     summary["ruledsl_version"] = __version__
     if kpi_error:
