@@ -108,8 +108,6 @@ def wheel_loader_spec(name: str, max_step: float, doc: str = "", **extra) -> Pla
     Builds without importing scipy or pymunk, so ``ruledsl check`` stays fast.  ``extra`` passes
     ``kpis``, ``figures``, ``config_loader`` (and anything PlantSpec gains) through.
     """
-    from .machine import Machine, Site
-
     extra.setdefault("kpis", "plants.report:cycle_kpis")
     extra.setdefault("figures", "plants.report:draw_figures")
     extra.setdefault("config_loader", "plants.config:load_config")
@@ -119,8 +117,8 @@ def wheel_loader_spec(name: str, max_step: float, doc: str = "", **extra) -> Pla
         signals=SIGNALS,
         inputs=INPUTS,
         max_step=max_step,
-        machine_model=Machine,
-        site_model=Site,
+        machine_model="plants.machine:Machine",  # named, so reading the spec skips pydantic
+        site_model="plants.machine:Site",
         doc=doc,
         **extra,
     )

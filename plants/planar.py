@@ -64,9 +64,9 @@ class PlanarPlant:
         from .planar_run import Simulation
 
         if machine is None:
-            machine = self.spec.machine_model()
+            machine = self.spec.model("machine")()
         if site is None:
-            site = self.spec.site_model()
+            site = self.spec.model("site")()
         self._closed = False
         self._failed = None
         self._sim = Simulation(machine, site, seed=int(seed), **self.options)

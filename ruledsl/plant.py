@@ -99,8 +99,11 @@ class PlantSpec:
     signals: tuple[Signal, ...]
     inputs: tuple[Input, ...]
     max_step: float
-    machine_model: type | None = None  # a pydantic model class (extra="forbid")
-    site_model: type | None = None
+    # The machine and site parameter models (pydantic classes, extra="forbid"), or their
+    # "module:attribute" names so that reading a spec (``ruledsl check``) does not import pydantic;
+    # ``spec.model("machine")`` gives the class either way.
+    machine_model: type | str | None = None
+    site_model: type | str | None = None
     doc: str = ""
     # "module:attribute" of a callable ``(timeseries DataFrame, spec, context) -> dict`` that turns a
     # run's time series into KPIs, and of one that draws the plant's figures.  Resolved lazily by
@@ -115,6 +118,16 @@ class PlantSpec:
     # plant's figures comparing several runs (``ruledsl compare``); dfs and summaries are keyed by
     # the variant's name, machines maps the same names to the machine models used.
     compare_figures: str | None = None
+
+    def model(self, kind: str) -> type | None:
+        """The machine (``kind="machine"``) or site parameter model class, imported if named."""
+        ref = {"machine": self.machine_model, "site": self.site_model}[kind]
+        if isinstance(ref, str):
+            import importlib
+
+            mod, _, name = ref.partition(":")
+            return getattr(importlib.import_module(mod), name)
+        return ref
 
     def resolve(self, attr: str):
         """Import the callable named by ``kpis``, ``figures``, ``config_loader`` or ``compare_figures``."""
@@ -295,7 +308,7 @@ def check_plant(
 ) -> list[str]:
     """Run the conformance suite against ``factory()``; raise ConformanceFailure or return the checks done.
 
-    ``machine`` and ``site`` default to ``spec.machine_model()`` / ``spec.site_model()``.
+    ``machine`` and ``site`` default to ``spec.model("machine")()`` / ``spec.model("site")()``.
     ``input_script(k, spec)`` gives the inputs of step ``k`` (default: neutral inputs with a little
     throttle), so a plant can be exercised beyond idling.
     """
@@ -308,10 +321,10 @@ def check_plant(
     spec = getattr(plant, "spec", None)
     if not isinstance(spec, PlantSpec):
         fail("plant.spec is not a PlantSpec")
-    if machine is None and spec.machine_model is not None:
-        machine = spec.machine_model()
-    if site is None and spec.site_model is not None:
-        site = spec.site_model()
+    if machine is None and spec.model("machine") is not None:
+        machine = spec.model("machine")()
+    if site is None and spec.model("site") is not None:
+        site = spec.model("site")()
     h = spec.max_step if h is None else h
     names = [s.name for s in spec.signals]
     if len(set(names)) != len(names):

@@ -58,14 +58,15 @@ def load_configs(pspec: Any, machine_ref: str | None, site_ref: str | None, sets
 
     A plant without a loader gets its models' defaults; refs or overrides are then an error.
     """
-    m_sets, s_sets = split_sets(sets, pspec.machine_model, pspec.site_model)
+    machine_model, site_model = pspec.model("machine"), pspec.model("site")
+    m_sets, s_sets = split_sets(sets, machine_model, site_model)
     loader = pspec.resolve("config_loader") if pspec.config_loader else None
     if loader is not None:
         return loader("machine", machine_ref, m_sets), loader("site", site_ref, s_sets)
     if machine_ref or site_ref or sets:
         raise ConfigError(f"plant {pspec.name!r} has no config loader, so --machine, --site and --set do not apply")
-    machine = pspec.machine_model() if pspec.machine_model is not None else None
-    site = pspec.site_model() if pspec.site_model is not None else None
+    machine = machine_model() if machine_model is not None else None
+    site = site_model() if site_model is not None else None
     return machine, site
 
 
