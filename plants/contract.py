@@ -14,7 +14,13 @@ import math
 from ruledsl.plant import Input, PlantSpec, Signal
 
 __all__ = [
-    "INPUTS", "SIGNALS", "GEARS", "signal_names", "telemetry_names", "sensed_names", "wheel_loader_spec",
+    "GEARS",
+    "INPUTS",
+    "SIGNALS",
+    "sensed_names",
+    "signal_names",
+    "telemetry_names",
+    "wheel_loader_spec",
 ]
 
 GEARS = ("F1", "F2", "F3", "F4", "N", "R1", "R2", "R3", "R4")

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
-from .errors import (  # noqa: E402
+from .errors import (
     CheckError,
     ConfigError,
     DslSyntaxError,
@@ -29,15 +29,21 @@ from .errors import (  # noqa: E402
 _API = ("BatchOperator", "CompiledRuleset", "ExampleResult", "Operator", "evaluate", "load", "run_examples")
 
 __all__ = [
-    "__version__",
-    "RuledslError",
-    "DslSyntaxError",
+    "BatchOperator",
     "CheckError",
+    "CompiledRuleset",
     "ConfigError",
-    "PlantError",
-    "RunError",
+    "DslSyntaxError",
     "ExampleFailure",
-    *_API,
+    "ExampleResult",
+    "Operator",
+    "PlantError",
+    "RuledslError",
+    "RunError",
+    "__version__",
+    "evaluate",
+    "load",
+    "run_examples",
 ]
 
 

@@ -12,15 +12,37 @@ unit as written for messages and ``Num.dim`` its dimension (see ``ruledsl.units`
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Union
 
 from .errors import Span
 
 __all__ = [
-    "Num", "Bool", "Name", "GearLit", "Unary", "Binary", "Call", "Step", "Latch", "Expr",
-    "Assign", "Let", "Rule", "Transition", "Phase", "Param", "Example", "Ruleset",
-    "Symbol", "CheckedRuleset", "BUILTINS",
-    "ASSIGN_OPS", "COMPARE_OPS", "ARITH_OPS", "LOGIC_OPS", "CALLS", "walk",
+    "ARITH_OPS",
+    "ASSIGN_OPS",
+    "BUILTINS",
+    "CALLS",
+    "COMPARE_OPS",
+    "LOGIC_OPS",
+    "Assign",
+    "Binary",
+    "Bool",
+    "Call",
+    "CheckedRuleset",
+    "Example",
+    "Expr",
+    "GearLit",
+    "Latch",
+    "Let",
+    "Name",
+    "Num",
+    "Param",
+    "Phase",
+    "Rule",
+    "Ruleset",
+    "Step",
+    "Symbol",
+    "Transition",
+    "Unary",
+    "walk",
 ]
 
 NOSPAN = Span()
@@ -69,22 +91,22 @@ class GearLit:
 @dataclass(frozen=True)
 class Unary:
     op: str  # "-" or "not"
-    operand: "Expr"
+    operand: Expr
     span: Span = field(default=NOSPAN, compare=False)
 
 
 @dataclass(frozen=True)
 class Binary:
     op: str  # one of ARITH_OPS, COMPARE_OPS, LOGIC_OPS
-    left: "Expr"
-    right: "Expr"
+    left: Expr
+    right: Expr
     span: Span = field(default=NOSPAN, compare=False)
 
 
 @dataclass(frozen=True)
 class Call:
     func: str  # one of CALLS
-    args: tuple["Expr", ...]
+    args: tuple[Expr, ...]
     span: Span = field(default=NOSPAN, compare=False)
 
 
@@ -93,11 +115,11 @@ class Step:
     """``step(x, x0 -> h0, x1 -> h1)`` (cubic) or ``step5`` (quintic)."""
 
     kind: str  # "step" or "step5"
-    x: "Expr"
-    x0: "Expr"
-    h0: "Expr"
-    x1: "Expr"
-    h1: "Expr"
+    x: Expr
+    x0: Expr
+    h0: Expr
+    x1: Expr
+    h1: Expr
     span: Span = field(default=NOSPAN, compare=False)
 
 
@@ -108,12 +130,12 @@ class Latch:
     Reset dominates: ``state = (state or set) and not reset``.  Cleared on phase entry.
     """
 
-    set: "Expr"
-    reset: "Expr"
+    set: Expr
+    reset: Expr
     span: Span = field(default=NOSPAN, compare=False)
 
 
-Expr = Union[Num, Bool, Name, GearLit, Unary, Binary, Call, Step, Latch]
+Expr = Num | Bool | Name | GearLit | Unary | Binary | Call | Step | Latch
 
 
 # ---------------------------------------------------------------------------- statements

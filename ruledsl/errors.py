@@ -13,17 +13,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 __all__ = [
-    "Span",
-    "RuledslError",
-    "DslSyntaxError",
     "CheckError",
     "ConfigError",
+    "Diagnostic",
+    "DslSyntaxError",
+    "ExampleFailure",
     "PlantError",
     "PlantInputError",
+    "RuledslError",
     "RunError",
-    "ExampleFailure",
+    "Span",
     "UsageError",
-    "Diagnostic",
     "format_location",
 ]
 

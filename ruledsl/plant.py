@@ -37,17 +37,17 @@ from typing import Any, Literal, Protocol, runtime_checkable
 from .errors import PlantError, PlantInputError
 
 __all__ = [
-    "Signal",
-    "Input",
-    "PlantSpec",
-    "StepResult",
-    "Plant",
-    "validate_inputs",
-    "validate_step",
-    "check_plant",
     "ConformanceFailure",
+    "Input",
+    "Plant",
+    "PlantSpec",
+    "Signal",
+    "StepResult",
+    "check_plant",
     "load_plant",
     "plant_names",
+    "validate_inputs",
+    "validate_step",
 ]
 
 Status = Literal["ok", "terminated", "failed"]
