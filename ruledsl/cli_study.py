@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+from .cli_run import default_ruleset
 from .errors import UsageError
 
 __all__ = ["Progress", "register"]
@@ -29,14 +30,6 @@ def _pairs(values: list[str] | None, option: str) -> dict[str, str]:
 def _default_out(kind: str, ruleset: str) -> Path:
     stamp = time.strftime("%Y%m%d-%H%M%S")
     return Path("runs") / f"{kind}-{Path(ruleset).stem}-{stamp}"
-
-
-def _default_ruleset() -> str:
-    for base in (Path.cwd(), Path(__file__).resolve().parent.parent):
-        p = base / "rulesets" / "short_loading_cycle.rules"
-        if p.is_file():
-            return str(p)
-    raise UsageError("no RULESET given and rulesets/short_loading_cycle.rules not found")
 
 
 class Progress:
@@ -87,7 +80,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         raise UsageError("--workers must be at least 1")
     if args.workers is not None and args.scheduler:
         raise UsageError("--workers sizes the local pool; with --scheduler the Dask cluster has its own workers")
-    ruleset = args.ruleset or _default_ruleset()
+    ruleset = args.ruleset or str(default_ruleset())
     plan = load_plan(args.plan)
     preflight(plan, ruleset)  # a broken rule file or a misspelt param stops here, not in every run
     out = Path(args.out)
@@ -140,7 +133,7 @@ def _dry_run(plan, out: Path) -> int:
 def _cmd_compare(args: argparse.Namespace) -> int:
     from .compare import compare, comparison_markdown
 
-    ruleset = args.ruleset or _default_ruleset()
+    ruleset = args.ruleset or str(default_ruleset())
     if not args.machine or len(args.machine) < 2:
         raise UsageError("give at least two machines: --machine A --machine B")
     out = Path(args.out) if args.out else _default_out("compare", ruleset)
