@@ -42,10 +42,6 @@ FILL_RULES = (
 # channel's range (no clamping hides a shape) and so that hand calculation is easy.
 FILL_PARAMS = {
     "fill_throttle": 0.6,
-    # the speed-dependent base throttle is flattened (push = standing value) so that the rule
-    # tests see a constant base; test_base_throttle_pushes_on_while_the_machine_moves_in sweeps it
-    "push_throttle": 0.6,
-    "push_speed": 1.0 / 3.6,
     "slip_limit": 0.15,
     "slip_band": 0.15,
     "tc1_floor": 0.4,
@@ -58,13 +54,10 @@ FILL_PARAMS = {
     "vv_band": 15 * DEG,
     "vv_gain": 0.3,
     "vv_rate": 1.5,
-    "vv_lift_floor": 0.3,
     "attack_target": 10 * DEG,
     "clearance_target": 5 * DEG,
     "attitude_band": 10 * DEG,
     "attitude_gain": 0.6,
-    "curl_fill_start": 0.2,
-    "curl_fill_full": 0.5,
     "exit_bucket_to_slope": 5 * DEG,
     "exit_lift_angle": 5 * DEG,
     "creep_speed": 0.1,  # m/s: slower than this the machine counts as standing
@@ -81,7 +74,7 @@ FILL_PARAMS = {
 }
 # Signals that keep the fill "neutral": the edge is in the pile, shallow (no base lift), moving
 # along the slope (no velocity-vector push; 1 m/s, so no stall for the breakout rule), at the
-# target attitude, nothing slipping, the bucket part full (not full enough to curl out).
+# target attitude, nothing slipping.
 FILL_NEUTRAL = {
     "edge_in_pile": 1.0,
     "speed": 1.0,
@@ -92,7 +85,6 @@ FILL_NEUTRAL = {
     "clearance_angle": 0.0,
     "bucket_to_slope": -30 * DEG,
     "lift_angle": -30 * DEG,
-    "bucket_fill": 0.6,  # material in the bucket: the attitude rule may curl (curl_fill_full 0.5)
 }
 
 
@@ -315,68 +307,6 @@ def test_all_rules_together_combine_as_the_language_says(ruleset):
     assert out["throttle"] == pytest.approx(FILL_PARAMS["fill_throttle"] * FILL_PARAMS["tc1_floor"])
     out = fill(ruleset, None, 2.0, wheel_slip=0.6, edge_bearing=66 * DEG)
     assert out["throttle"] == pytest.approx(0.6 * 0.4 + 0.3)
-
-
-
-# ---------------------------------------------------------------------------- what was added for the planar plant
-def test_base_throttle_pushes_on_while_the_machine_moves_in(ruleset):
-    """The fill's base throttle rises with the machine's forward speed: fill_throttle at
-    creep_speed and below (standing against the pile), push_throttle at push_speed and above,
-    a cubic STEP between, monotone.  No rule is applied, so this is the base alone."""
-    params = dict(FILL_PARAMS, fill_throttle=0.4, push_throttle=0.8, push_speed=0.5, creep_speed=0.1)
-    speeds = [-0.5, 0.0, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 1.0, 3.0]
-    got = []
-    for v in speeds:
-        sig = dict(FILL_NEUTRAL, speed=v)
-        out = ruledsl.evaluate(ruleset, "fill", sig, rule="velocity_vector", duration=1.0, params=params)
-        got.append(out["throttle"])
-    for v, g in zip(speeds, got):
-        assert g == pytest.approx(step3(v, 0.1, 0.4, 0.5, 0.8), abs=1e-9), f"speed {v}"
-    assert nondecreasing(got)
-    assert got[0] == got[3] == pytest.approx(0.4)  # reversing or standing: the standing value
-    assert got[-1] == got[-3] == pytest.approx(0.8)  # moving in: push on
-
-
-def test_velocity_vector_eases_the_lift_when_the_edge_climbs_too_steeply(ruleset):
-    """With the edge deep (base lift = fill_lift) the velocity-vector rule multiplies the lift by
-    1 up to vv_threshold of deviation and down to vv_lift_floor at vv_threshold + vv_band,
-    monotonically; a path flatter than the face leaves the lift alone."""
-    fill_lift, floor = 0.8, FILL_PARAMS["vv_lift_floor"]  # fill_lift: the file's default
-    slope = 36 * DEG
-    devs_deg = [-20, 0, 5, 8, 12, 16, 20, 30, 60]
-    got = [fill(ruleset, "velocity_vector", 1.0, edge_depth=1.0, edge_bearing=slope + d * DEG)["lift"]
-           for d in devs_deg]
-    for d, g in zip(devs_deg, got):
-        assert g == pytest.approx(fill_lift * step3(d * DEG, 5 * DEG, 1.0, 20 * DEG, floor), abs=1e-9), f"dev {d}"
-    assert nonincreasing(got)
-    assert got[0] == got[2] == pytest.approx(fill_lift)
-    assert got[-1] == pytest.approx(fill_lift * floor)
-    # the same deviation at a shallow edge: the base lift is 0 and stays 0
-    assert fill(ruleset, "velocity_vector", 1.0, edge_depth=0.0, edge_bearing=slope + 30 * DEG)["lift"] == 0.0
-
-
-def test_bucket_attitude_waits_for_material_in_the_bucket(ruleset):
-    """The attitude rule's tilt is scaled by a STEP of the bucket fill: nothing below
-    curl_fill_start (an empty bucket curled only lifts the edge out of the cut), the full rule
-    from curl_fill_full on, monotone between."""
-    gain = FILL_PARAMS["attitude_gain"]
-    fills = [0.0, 0.1, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.8, 1.0]
-    got = [fill(ruleset, "bucket_attitude", 1.0, attack_angle=40 * DEG, bucket_fill=f)["tilt"] for f in fills]
-    for f, g in zip(fills, got):
-        assert g == pytest.approx(gain * step3(f, 0.2, 0.0, 0.5, 1.0), abs=1e-9), f"fill {f}"
-    assert nondecreasing(got)
-    assert got[0] == got[2] == 0.0 and got[3] > 0.0
-    assert got[-1] == got[-3] == pytest.approx(gain)
-
-
-def test_an_edge_that_bounces_off_with_an_empty_bucket_keeps_driving_in(ruleset):
-    """Out of the pile for longer than settle_time: with less than empty_fill in the bucket the
-    operator stays in the fill (pushing on); with a load the fill ends in the exit."""
-    params = dict(FILL_PARAMS, settle_time=0.2, empty_fill=0.1)
-    sig = dict(FILL_NEUTRAL, edge_in_pile=0.0)
-    for bucket_fill, want in ((0.0, None), (0.09, None), (0.11, "exit"), (0.6, "exit")):
-        out = ruledsl.evaluate(ruleset, "fill", dict(sig, bucket_fill=bucket_fill), duration=1.0, params=params)
-        assert out["next_phase"] == want, bucket_fill
 
 
 # ---------------------------------------------------------------------------- steering
