@@ -6,7 +6,8 @@ Measures in one run, on one machine:
 
 (a) the compiled short-loading-cycle operator's scalar ``step`` in its ``fill`` phase (the
     paper's six bucket-filling rules: traction control 1 and 2, velocity vector, bucket attitude,
-    exit triggers 1 and 2, with their ramps, integral, latches and held timers);
+    exit triggers 1 and 2, plus the ruleset's `breakout` rule (crowd on a stall, curl out when
+    full or after standing too long), with their ramps, integral, latches and held timers);
 (b) a hand-written plain-Python class of exactly the same rules (checked to give the same
     outputs as (a) on the benchmark trace): the practical limit of plain Python;
 (c) scikit-fuzzy and simpful Mamdani controllers with a comparable number of rules over the same
@@ -44,7 +45,14 @@ BLOCK = 100  # calls per timed block (2 s of operator time: the fill never times
 
 # ---------------------------------------------------------------------------- the trace
 def fill_trace(n: int = BLOCK) -> list[dict[str, float]]:
-    """Signals of a bucket fill: slip bursts, a pile face the bucket deviates from, the arm rising."""
+    """Signals of a bucket fill that stalls and breaks out, so that every fill rule acts.
+
+    Slip bursts, a pile face the bucket deviates from, the machine pushing in at 3 km/h and
+    slowing to a stand within 0.6 s (standing from about 0.52 s, a stall from about 1.12 s:
+    `breakout` crowds), the bucket filling past ``full_fill`` at 1.5 s (`breakout` curls out),
+    then the arm rising past ``exit_lift_angle`` at 1.7 s (exit trigger 2 takes over) and the
+    bucket rolling past ``exit_bucket_to_slope`` at about 1.9 s (exit trigger 1 takes over).
+    """
     names = [s.name for s in wheel_loader_spec("bench", H).signals]
     out = []
     for k in range(n):
@@ -52,6 +60,8 @@ def fill_trace(n: int = BLOCK) -> list[dict[str, float]]:
         s = dict.fromkeys(names, 0.0)
         s.update(
             edge_in_pile=1.0,
+            speed=3.0 / 3.6 * max(0.0, 1.0 - t / 0.6),
+            bucket_fill=0.2 + 0.4 * t,
             wheel_slip=0.25 + 0.25 * math.sin(2.1 * t),
             edge_bearing=math.radians(20 + 15 * math.sin(1.3 * t)),
             pile_slope=math.radians(36),
@@ -59,8 +69,8 @@ def fill_trace(n: int = BLOCK) -> list[dict[str, float]]:
             articulation=math.radians(3 * math.sin(0.7 * t)),
             attack_angle=math.radians(8 + 10 * t),
             clearance_angle=math.radians(4 + 8 * t),
-            bucket_to_slope=math.radians(-10 + 6 * t),
-            lift_angle=math.radians(-20 + 12 * t),
+            bucket_to_slope=math.radians(-10 + 8 * t),
+            lift_angle=math.radians(-37 + 10 * t),
         )
         out.append(s)
     return out
@@ -95,12 +105,13 @@ class HandFill:
     def reset(self) -> None:
         self.t_prev = None
         self.t_entry = 0.0
-        self.thr = self.lift_b = self.steer_b = self.vv = self.tc2 = self.att = 0.0
+        self.thr = self.lift_b = self.steer_b = self.vv = self.tc2 = self.att = self.crowd = 0.0
         self.tc1 = 1.0
-        self.o1 = self.o2 = 0.0  # ramped tilt overrides start from the previous tilt (neutral)
-        self.latch1 = self.latch2 = False
+        self.o1 = self.o2 = self.o3 = 0.0  # ramped tilt overrides start from the previous tilt (neutral)
+        self.latch1 = self.latch2 = self.latch3 = False
         self.slip_int = 0.0
         self.held1 = self.held2 = math.inf
+        self.stand_since = math.inf  # when the machine last came to a stand (inf: moving)
         self.left = False
 
     def step(self, t: float, s: dict[str, float]) -> dict[str, float | str]:
@@ -111,6 +122,11 @@ class HandFill:
             dt = t - self.t_prev
         self.t_prev = t
         tilted = s["bucket_tilted_back"]
+        # standing still in the pile (breakout): a stall after stall_time, give up after give_up_time
+        standing = abs(s["speed"]) < p["creep_speed"]
+        self.stand_since = min(self.stand_since, t) if standing else math.inf
+        stalled = standing and t - self.stand_since >= p["stall_time"] - 1e-9
+        given_up = standing and t - self.stand_since >= p["give_up_time"] - 1e-9
         # exit transitions (timers run every step)
         self.held1 = (min(self.held1, t)) if tilted else math.inf
         out_of_pile = not s["edge_in_pile"]
@@ -119,7 +135,7 @@ class HandFill:
         if ((tilted and t - self.held1 >= settle) or (out_of_pile and t - self.held2 >= settle)
                 or t - self.t_entry >= p["fill_timeout"] - 1e-9):
             self.left = True
-        # throttle: base ramp, traction control 1 (factor), velocity vector (added)
+        # throttle: base ramp, traction control 1 (factor), velocity vector and crowd (added)
         self.thr = _ramp(self.thr, p["fill_throttle"], p["pedal_rate"] * dt)
         sl = p["slip_limit"]
         self.tc1 = _ramp(self.tc1, _step(s["wheel_slip"], sl, 1.0, sl + p["slip_band"], p["tc1_floor"]),
@@ -127,7 +143,9 @@ class HandFill:
         vt = p["vv_threshold"]
         dev = s["edge_bearing"] - s["pile_slope"]  # pushes only when the bucket climbs steeper than the face
         self.vv = _ramp(self.vv, _step(dev, vt, 0.0, vt + p["vv_band"], p["vv_gain"]), p["vv_rate"] * dt)
-        throttle = min(max(self.thr * self.tc1 + self.vv, 0.0), 1.0)
+        full = s["bucket_fill"] >= p["full_fill"]
+        self.crowd = _ramp(self.crowd, p["crowd_gain"] if stalled and not full else 0.0, p["crowd_rate"] * dt)
+        throttle = min(max(self.thr * self.tc1 + self.vv + self.crowd, 0.0), 1.0)
         # steer back to straight
         sb = p["steer_band"]
         self.steer_b = _ramp(self.steer_b, _step(s["articulation"], -sb, 1.0, sb, -1.0), p["steer_rate"] * dt)
@@ -141,22 +159,29 @@ class HandFill:
         self.tc2 = _ramp(self.tc2, _step(self.slip_int, si, 0.0, si + p["slip_integral_band"], p["tc2_lift"]),
                          p["tc2_rate"] * dt)
         lift = min(max(self.lift_b + self.tc2, -1.0), 1.0)
-        # tilt: attitude control (added), exit triggers 1 and 2 (overrides, latched until tilted back)
+        # tilt: attitude control (added); exit triggers 1 and 2, then breakout (overrides in written
+        # order, each latched until tilted back)
         excess = max(s["attack_angle"] - p["attack_target"], s["clearance_angle"] - p["clearance_target"])
         self.att = _ramp(self.att, _step(excess, 0.0, 0.0, p["attitude_band"], p["attitude_gain"]), lever)
         self.latch1 = bool(self.latch1 or s["bucket_to_slope"] > p["exit_bucket_to_slope"]) and not tilted
         self.latch2 = bool(self.latch2 or s["lift_angle"] > p["exit_lift_angle"]) and not tilted
+        self.latch3 = bool(self.latch3 or (stalled and full) or given_up) and not tilted
         r1 = _ramp(self.o1, 1.0, lever)
         r2 = _ramp(self.o2, 1.0, lever)
+        r3 = _ramp(self.o3, 1.0, lever)
         tilt = 0.0 + self.att
         win = 0
         if self.latch1:
             tilt, win = r1, 1
         elif self.latch2:
             tilt, win = r2, 2
+        elif self.latch3:
+            tilt, win = r3, 3
         tilt = min(max(tilt, -1.0), 1.0)
         self.o1 = r1 if win == 1 else tilt
         self.o2 = r2 if win == 2 else tilt
+        self.o3 = r3 if win == 3 else tilt
+        self.win = win  # which tilt override acted (0: none); the benchmark checks its trace uses all
         return {"throttle": throttle, "brake": 0.0, "steer": steer, "lift": lift, "tilt": tilt, "gear": "F1"}
 
 
@@ -292,11 +317,17 @@ def main(argv: list[str] | None = None) -> int:
     # (b) must be the same rules as (a): same outputs on the whole trace
     op.start_in("fill")
     worst = 0.0
+    winners, crowded = set(), False
     for k, s in enumerate(trace):
         a, b = op.step(k * H, s), hand.step(k * H, s)
         worst = max([worst] + [abs(a[c] - b[c]) for c in ("throttle", "steer", "lift", "tilt")])
         if a["gear"] != b["gear"] or op.phase != "fill" or hand.left:
             raise SystemExit("benchmark trace left the fill phase or the gear differs")
+        winners.add(hand.win)
+        crowded = crowded or hand.crowd > 0.0
+    if not ({0, 1, 2, 3} <= winners and crowded):
+        raise SystemExit(f"benchmark trace does not exercise every fill rule (tilt overrides {sorted(winners)}, "
+                         f"crowd {crowded}): extend fill_trace")
     same = worst <= 1e-12
 
     def run_compiled():
