@@ -2,11 +2,12 @@
 
 These tests run ``rulesets/short_loading_cycle.rules`` unchanged through the runner and check what
 a user of the ruleset relies on: every cycle completes without a plant failure, every phase of the
-V-pattern is visited in every cycle, and the steady cycle lies inside the *hard* plausibility
-bands of the reference sheet (shared/reference/wheel-loader.md, section 8: cycle 20-45 s, bucket
-filling 2-12 s, payload above zero and never above half the full-turn tipping load, 6.8 t).  The
-narrower target bands the params were tuned to are reported in docs, not asserted here, so that a
-change of the plant's physics shows up as a real failure only when the operator stops working.
+V-pattern is visited in every cycle, the steady cycle lies inside the outer plausibility bands of
+the reference sheet (shared/reference/wheel-loader.md, section 8: cycle 20-45 s, bucket filling
+2-12 s, payload above zero and never above half the full-turn tipping load, 6.8 t), and inside the
+narrower bands issue 3 names as the validation targets (cycle 25-35 s, filling 3-8 s, payload
+4.5-6.5 t, fill factor 0.85-1.05, fuel 70-130 g, peak engine power while filling >= 90 % of rated,
+hydraulic share of the cycle energy 25-45 %).  The bands come from the sheet, not from a run.
 
 The last test repeats the paper's experiment (section 6): with a "weaker" torque converter the
 same rules run the engine faster, burn more fuel and take longer.
@@ -62,6 +63,25 @@ def test_the_steady_cycle_is_inside_the_hard_bands(default_run):
     assert c["phase_durations_s"]["fill"] < 11.9
     # something was delivered: the dump happened over the truck
     assert c["payload_kg"] > 0.5 * c["payload_at_exit_kg"]
+
+
+def test_the_steady_cycle_is_inside_the_validation_bands(default_run):
+    c = default_run["cycles"][-1]
+    assert 25.0 <= c["cycle_time_s"] <= 35.0, c["cycle_time_s"]
+    assert 3.0 <= c["fill_time_s"] <= 8.0, c["fill_time_s"]
+    assert 4500.0 <= c["payload_kg"] <= 6500.0, c["payload_kg"]
+    assert 0.85 <= c["fill_factor"] <= 1.05, c["fill_factor"]
+    assert 70.0 <= c["fuel_g"] <= 130.0, c["fuel_g"]
+    assert c["peak_power_fill_fraction"] >= 0.90, c["peak_power_fill_fraction"]
+    assert 0.25 <= c["hydraulic_share"] <= 0.45, c["hydraulic_share"]
+
+
+def test_engine_work_equals_drive_train_plus_hydraulic_energy(default_run):
+    """Power in = power out: over a steady cycle (engine speed back where it started) the engine's
+    work is what the drive train and the hydraulics took, within 1 %."""
+    c = default_run["cycles"][-1]
+    parts = c["energy_drivetrain_kJ"] + c["energy_hydraulics_kJ"]
+    assert parts == pytest.approx(c["energy_engine_kJ"], rel=0.01), (c["energy_engine_kJ"], parts)
 
 
 def test_a_weaker_converter_runs_the_engine_faster_and_costs_fuel_and_time(default_run, weak_run):
