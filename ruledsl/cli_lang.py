@@ -129,41 +129,37 @@ def _report_error(exc: RuledslError) -> None:
 
 
 # ------------------------------------------------------------------------------------ commands
+def _check_or_report(path: str, spec, quiet: bool):
+    """The checked ruleset of ``path`` with its warnings printed, or None after printing its errors."""
+    try:
+        checked = check_file(path, spec)
+    except RuledslError as exc:
+        _report_error(exc)
+        return None
+    _print_warnings(checked, quiet)
+    return checked
+
+
 def cmd_check(args) -> int:
     spec = load_spec(args.plant)
     status = 0
     for path in args.files:
-        try:
-            checked = check_file(path, spec)
-        except RuledslError as exc:
-            _report_error(exc)
+        checked = _check_or_report(path, spec, args.quiet)
+        if checked is None:
             status = 1
-            continue
-        _print_warnings(checked, args.quiet)
-        if not args.quiet:
+        elif not args.quiet:
             print(f"ok: {_shown(path)} ({_summary(checked)})")
     return status
 
 
-def _compiler():
-    try:
-        from .compile import compile_ruleset
-    except ModuleNotFoundError as exc:
-        if exc.name != "ruledsl.compile":
-            raise
-        raise RuledslError("the compiler (ruledsl.compile) is not installed") from None
-    return compile_ruleset
-
-
 def cmd_compile(args) -> int:
+    from .compile import compile_ruleset
+
     spec = load_spec(args.plant)
-    try:
-        checked = check_file(args.file, spec)
-    except RuledslError as exc:
-        _report_error(exc)
+    checked = _check_or_report(args.file, spec, False)
+    if checked is None:
         return 1
-    _print_warnings(checked, False)
-    compiled = _compiler()(checked)
+    compiled = compile_ruleset(checked)
     if args.show:
         sys.stdout.write(compiled.python_source)
         if not compiled.python_source.endswith("\n"):
@@ -174,24 +170,17 @@ def cmd_compile(args) -> int:
 
 
 def cmd_test(args) -> int:
+    from .compile import compile_ruleset
+    from .examples import run_examples
+
     spec = load_spec(args.plant)
-    compile_ruleset = _compiler()
-    try:
-        from .examples import run_examples
-    except ModuleNotFoundError as exc:
-        if exc.name != "ruledsl.examples":
-            raise
-        raise RuledslError("the example runner (ruledsl.examples) is not installed") from None
     status = 0
     passed = failed = 0
     for path in args.files:
-        try:
-            checked = check_file(path, spec)
-        except RuledslError as exc:
-            _report_error(exc)
+        checked = _check_or_report(path, spec, args.quiet)
+        if checked is None:
             status = 1
             continue
-        _print_warnings(checked, args.quiet)
         try:
             results = run_examples(compile_ruleset(checked))
         except RuledslError as exc:

@@ -268,15 +268,7 @@ class Operator:
 
     def step(self, t: float, signals: Mapping[str, float]) -> dict[str, float | str]:
         """Advance to time ``t`` with the sensed ``signals``; return every channel's value."""
-        tp = self._t_prev
-        if tp is None:
-            self._t_entry = t
-            dt = 0.0
-        else:
-            dt = t - tp
-            if not dt >= 0.0:
-                raise RunError(f"operator time went backwards: t = {t!r} after {tp!r}")
-        self._t_prev = t
+        dt = self._times(t)
         try:
             r = self._fns[self._ph](signals, self._st, t, dt, t - self._t_entry, True)
             if r.__class__ is int:
