@@ -99,8 +99,9 @@ def report(run_dir: Path) -> None:
             value = kpi.get(key)
             shown = "none" if value is None else f"{value:.3f}"
             parts.append(f"{key}={shown} [{_mark(value, band)}]")
-        parts.append(f"payload_t={kpi['payload_kg'] / 1e3:.2f}")
-        parts.append(f"at_exit_t={kpi['payload_at_exit_kg'] / 1e3:.2f}")
+        for key in ("payload_kg", "payload_at_exit_kg"):
+            mass = kpi.get(key)
+            parts.append(f"{key[:-3]}_t=" + ("none" if mass is None else f"{mass / 1e3:.2f}"))
         parts.append(f"fill_phase_s={kpi['phase_durations_s'].get('fill', 0.0):.2f}")
         print("  " + "  ".join(parts))
         stats = pile_stats(df[df["cycle"] == n])
