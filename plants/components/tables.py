@@ -11,6 +11,8 @@ from bisect import bisect_right
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from ruledsl.blends import step
+
 __all__ = ["Table", "clamp", "smoothstep"]
 
 
@@ -20,13 +22,9 @@ def clamp(x: float, lo: float, hi: float) -> float:
 
 
 def smoothstep(x: float, x0: float, x1: float) -> float:
-    """The cubic STEP from 0 at ``x0`` to 1 at ``x1`` (``x1 < x0`` gives a falling step)."""
-    d = (x - x0) / (x1 - x0)
-    if d <= 0.0:
-        return 0.0
-    if d >= 1.0:
-        return 1.0
-    return d * d * (3.0 - 2.0 * d)
+    """The cubic STEP from 0 at ``x0`` to 1 at ``x1`` (``x1 < x0`` gives a falling step): the
+    rule language's ``step(x, x0 -> 0, x1 -> 1)``, from :mod:`ruledsl.blends`."""
+    return step(x, x0, 0.0, x1, 1.0)
 
 
 @dataclass(frozen=True)
