@@ -195,26 +195,9 @@ def empty_hydraulic_cycle() -> tuple[float, list[float]]:
     """Raise + dump + lower with the empty bucket, standing at full throttle: (total s, [raise, dump, lower])."""
     from plants.lumped import LumpedPlant
     from plants.machine import Machine, Site
+    from plants.procedures import empty_hydraulic_cycle as procedure
 
-    def u(**kw: float) -> dict:
-        out = {"throttle": 1.0, "brake": 0.0, "steer": 0.0, "lift": 0.0, "tilt": 0.0, "gear": "N"}
-        out.update(kw)
-        return out
-
-    h = 0.02
-    plant = LumpedPlant()
-    r = plant.reset(Machine(), Site())
-    for _ in range(200):  # roll the bucket back fully (SAE: the dump time starts there) and spin up
-        r = plant.step(u(tilt=1.0), h)
-    start, parts = r.t, []
-    for inputs, done in ((u(lift=1.0), "lift_at_top"), (u(tilt=-1.0), "bucket_dumped"), (u(lift=-1.0), "lift_at_bottom")):
-        t0 = r.t
-        for _ in range(2000):
-            r = plant.step(inputs, h)
-            if r.signals[done]:
-                break
-        parts.append(r.t - t0)
-    return r.t - start, parts
+    return procedure(LumpedPlant(), Machine(), Site(), h=0.02)
 
 
 def scripted_cycle_balance() -> dict[str, float]:

@@ -114,25 +114,10 @@ def test_scripted_cycle_lands_in_the_sheet_bands(cycle):
 
 
 def test_empty_hydraulic_cycle_time_in_band():
-    m = Machine()
-    p = LumpedPlant()
-    r = p.reset(m, Site())
-    # first roll the bucket back fully (the SAE dump time starts from full roll-back) and spin up
-    for _ in range(200):
-        r = p.step(_u(throttle=1.0, tilt=1.0), H)
-    assert r.signals["bucket_tilted_back"]
-    start = r.t
-    seq = ((_u(throttle=1.0, lift=1.0), "lift_at_top"), (_u(throttle=1.0, tilt=-1.0), "bucket_dumped"),
-           (_u(throttle=1.0, lift=-1.0), "lift_at_bottom"))
-    parts = []
-    for u, done in seq:
-        t0 = r.t
-        for _ in range(2000):
-            r = p.step(u, H)
-            if r.signals[done]:
-                break
-        parts.append(r.t - t0)
-    total = r.t - start
+    from plants.procedures import empty_hydraulic_cycle
+
+    # standing at full throttle, bucket first rolled back fully (the SAE dump time starts there)
+    total, parts = empty_hydraulic_cycle(LumpedPlant(), Machine(), Site(), h=H)
     # 10.5 s on the LiuGong 856III sheet; band 9.5-12 s; raise ~6.5 s by hand (27.6 l at 255 l/min)
     assert 9.5 <= total <= 12.0, parts
     assert 5.5 <= parts[0] <= 7.5 and 1.0 <= parts[1] <= 2.0 and 2.5 <= parts[2] <= 4.0
