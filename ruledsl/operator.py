@@ -36,6 +36,16 @@ from .errors import CheckError, ConfigError, RunError
 __all__ = ["BatchOperator", "CompiledRuleset", "Operator"]
 
 
+def _step_dt(t_prev: float | None, t: float) -> float:
+    """The step since ``t_prev`` (0 on the first step); time may not run backwards."""
+    if t_prev is None:
+        return 0.0
+    dt = t - t_prev
+    if not dt >= 0.0:
+        raise RunError(f"operator time went backwards: t = {t!r} after {t_prev!r}")
+    return dt
+
+
 @dataclass(frozen=True, eq=False)
 class CompiledRuleset:
     """A ruleset compiled once; ``operator()`` and ``batch()`` make runnable operators from it."""
@@ -255,14 +265,9 @@ class Operator:
         self._transitions += 1
 
     def _times(self, t: float) -> float:
-        tp = self._t_prev
-        if tp is None:
+        if self._t_prev is None:
             self._t_entry = t
-            dt = 0.0
-        else:
-            dt = t - tp
-            if not dt >= 0.0:
-                raise RunError(f"operator time went backwards: t = {t!r} after {tp!r}")
+        dt = _step_dt(self._t_prev, t)
         self._t_prev = t
         return dt
 
@@ -416,14 +421,9 @@ class BatchOperator:
     def step(self, t: float, signals: Mapping[str, np.ndarray | float]) -> dict[str, np.ndarray]:
         """Advance every operator to ``t``; return each channel as an array (gear: choice index)."""
         n = self.n
-        tp = self._t_prev
-        if tp is None:
+        if self._t_prev is None:
             self._t_entry[:] = t
-            dt = 0.0
-        else:
-            dt = t - tp
-            if not dt >= 0.0:
-                raise RunError(f"operator time went backwards: t = {t!r} after {tp!r}")
+        dt = _step_dt(self._t_prev, t)
         self._t_prev = t
         outs = [np.empty(n, dtype=np.int64 if d else float) for d in self._discrete]
         moved_idx, moved_tg = [], []
