@@ -27,6 +27,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from .components.engine import RPM
+
 __all__ = [
     "KPI_KEYS",
     "RAD_S_TO_RPM",
@@ -39,7 +41,7 @@ __all__ = [
     "peak_full_load_torque",
 ]
 
-RAD_S_TO_RPM = 60.0 / (2.0 * math.pi)
+RAD_S_TO_RPM = 1.0 / RPM  # rpm per rad/s
 
 #: Every key :func:`cycle_kpis` returns, in order.
 KPI_KEYS: tuple[str, ...] = (

@@ -33,7 +33,7 @@ if str(ROOT) not in sys.path:  # the scripted operator of the plant tests lives 
     sys.path.insert(0, str(ROOT))
 
 KMH = 3.6
-RPM = 60.0 / (2.0 * 3.141592653589793)
+from plants.report import RAD_S_TO_RPM as RPM
 
 
 def _load(run_dir: Path) -> tuple[Any, dict, dict]:

@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 CYCLE = 2
-RPM = 60.0 / (2.0 * 3.141592653589793)
+from plants.report import RAD_S_TO_RPM as RPM
 
 
 def _fill_rows(run_dir: Path):
