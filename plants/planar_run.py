@@ -211,6 +211,34 @@ class Simulation:
         k = float(np.dot(xm, ys - ys.mean())) / den if den > 0 else 0.0
         return min(max(math.atan(k), 0.0), math.pi / 2)
 
+    def _face_slope(self, x: float) -> float:
+        """epsilon for an edge at ``x``: the slope of the pile's face as the operator sees it, from the
+        toe to the crest, and 0 once the edge is past the crest (as the lumped plant's face).
+
+        The face is the stretch of the surface profile between the toe and the first column that
+        reaches 90 % of the pile's height; the slope is a least-squares fit over its columns between
+        10 % and 90 % of that height, so a rounded crest, a spill at the foot or the notch the last
+        cycle cut do not tip it the way a fit just ahead of the edge would."""
+        i0 = max(0, math.floor((self.toe - self.prof_x0) / BIN))
+        ys = self.prof[i0:]
+        if ys.shape[0] < 3:
+            return 0.0
+        top = float(ys.max())
+        if top < 0.2:
+            return 0.0
+        crest = int(np.argmax(ys >= 0.9 * top))
+        if x >= self.prof_x0 + BIN * (i0 + crest):
+            return 0.0
+        face = ys[: crest + 1]
+        sel = np.flatnonzero((face >= 0.1 * top) & (face <= 0.9 * top))
+        if sel.shape[0] < 3:
+            return self._slope_at(self.toe)
+        xs = sel * BIN
+        yv = face[sel]
+        xm = xs - xs.mean()
+        k = float(np.dot(xm, yv - yv.mean())) / float(np.dot(xm, xm))
+        return min(max(math.atan(k), 0.0), math.pi / 2)
+
     def _contact_forces(self, dts: float) -> tuple[float, float]:
         """Horizontal push of the particles on the bucket (+ resists forward motion) and the tyres'
         horizontal contact force (+ forward: what ground and particles give the wheels), both from
@@ -371,13 +399,13 @@ class Simulation:
             bearing = 0.0
         bucket_angle = wrap(ld.bucket.angle)
         if self.haul:
-            in_pile, depth, slope = False, 0.0, self._slope_at(self.toe)
+            in_pile, depth, slope = False, 0.0, self._face_slope(self.toe)
         else:
             # two probes 0.3 m apart ahead of the edge: one particle perched on the edge is no pile
             surf = min(self._height_at(ex + 0.1), self._height_at(ex + 0.4))
             depth = max(0.0, surf - ey) if ex >= self.toe - 0.05 else 0.0
             in_pile = depth > 0.02
-            slope = self._slope_at(ex)
+            slope = self._face_slope(ex)
         payload = float(np.sum(self.world.mass[self.inb]))
         rated = float(self.site.pile.bulk_density_kg_m3) * float(self.machine.bucket.heaped_volume_m3)
         tv = self.top

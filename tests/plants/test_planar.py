@@ -122,6 +122,25 @@ def test_signals_at_rest_match_geometry():
     assert s["engine_speed"] == pytest.approx(Machine().engine.low_idle_rpm * math.pi / 30)
 
 
+def test_pile_slope_reads_the_whole_face_and_is_zero_past_the_crest():
+    """epsilon is the face's slope from toe to crest wherever the edge is on it (a fit just ahead
+    of the edge flattened to 2-20 deg near the crest), and 0 past the crest, as on the lumped plant."""
+    from plants.planar import PlanarPlant
+
+    site = small_site(600, height_m=1.5)
+    p = PlanarPlant()
+    p.reset(Machine(), site)
+    sim = p._sim
+    crest_x = sim.toe + site.pile.height_m / math.tan(math.radians(site.pile.slope_deg))
+    on_face = [sim._face_slope(sim.toe + f * (crest_x - sim.toe)) for f in (0.0, 0.3, 0.6, 0.8)]
+    assert max(on_face) == min(on_face)  # one face, not a local fit
+    assert math.degrees(on_face[0]) == pytest.approx(site.pile.slope_deg, abs=5.0)
+    assert sim._face_slope(crest_x + 1.0) == 0.0
+    # what a local fit over the 1.2 m ahead reads at 80 % of the way up: the rounded crest
+    assert math.degrees(sim._slope_at(sim.toe + 0.8 * (crest_x - sim.toe))) < math.degrees(on_face[0]) - 5.0
+    p.close()
+
+
 def test_failed_plant_refuses_to_step_and_bad_options_raise():
     from plants.planar import PlanarPlant
 
