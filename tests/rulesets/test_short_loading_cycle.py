@@ -34,14 +34,20 @@ PHASES = (
     "reverse_from_truck", "return_to_pile",
 )
 FILL_RULES = (
-    "traction_control_1", "traction_control_2", "velocity_vector",
-    "bucket_attitude", "exit_trigger_1", "exit_trigger_2", "breakout",
+    "keep_moving", "traction_control_1", "traction_control_2", "velocity_vector",
+    "bucket_attitude", "exit_trigger_1", "exit_trigger_2", "looks_full", "breakout",
 )
 
 # Params pinned for the rule tests (SI).  Values chosen so that every blend stays inside the
 # channel's range (no clamping hides a shape) and so that hand calculation is easy.
 FILL_PARAMS = {
     "fill_throttle": 0.6,
+    "fill_lift": 0.5,
+    "lift_depth_start": 0.02,
+    "lift_depth_full": 0.5,
+    "keep_speed": 0.5,  # m/s: slower than this the operator presses harder ...
+    "keep_band": 0.3,  # ... by push_gain at 0.2 m/s and below
+    "push_gain": 0.2,
     "slip_limit": 0.15,
     "slip_band": 0.15,
     "tc1_floor": 0.4,
@@ -54,15 +60,19 @@ FILL_PARAMS = {
     "vv_band": 15 * DEG,
     "vv_gain": 0.3,
     "vv_rate": 1.5,
+    "vv_lift_floor": 0.4,
     "attack_target": 10 * DEG,
     "clearance_target": 5 * DEG,
     "attitude_band": 10 * DEG,
     "attitude_gain": 0.6,
+    "curl_fill_start": 0.2,
+    "curl_fill_full": 0.5,
     "exit_bucket_to_slope": 5 * DEG,
     "exit_lift_angle": 5 * DEG,
     "creep_speed": 0.1,  # m/s: slower than this the machine counts as standing
     "stall_time": 0.5,
     "full_fill": 0.8,
+    "fill_target": 0.95,
     "crowd_gain": 0.3,
     "crowd_rate": 1.0,
     "give_up_time": 2.0,
@@ -73,11 +83,13 @@ FILL_PARAMS = {
     "fill_timeout": 100.0,
 }
 # Signals that keep the fill "neutral": the edge is in the pile, shallow (no base lift), moving
-# along the slope (no velocity-vector push; 1 m/s, so no stall for the breakout rule), at the
-# target attitude, nothing slipping.
+# along the slope (no velocity-vector push; 1 m/s, so no stall for the breakout rule and no
+# keep-moving push), at the target attitude, nothing slipping, the bucket 0.6 full (curling
+# allowed, not yet full).
 FILL_NEUTRAL = {
     "edge_in_pile": 1.0,
     "speed": 1.0,
+    "bucket_fill": 0.6,
     "edge_depth": 0.0,
     "edge_bearing": 36 * DEG,
     "pile_slope": 36 * DEG,
@@ -192,6 +204,46 @@ def test_velocity_vector_deviation_ramps_the_throttle_up(ruleset):
     assert base < early <= base + 1.5 * (0.1 + 1.0 / RATE) + 1e-9
 
 
+def test_velocity_vector_eases_the_lift_when_the_bucket_climbs_too_steeply(ruleset):
+    """With the edge deep enough for the full base lift (fill_lift), the lift lever is
+    multiplied by a STEP from 1 at vv_threshold down to vv_lift_floor at vv_threshold + vv_band;
+    a bucket moving along or flatter than the face keeps the whole lever."""
+    lift0, floor = FILL_PARAMS["fill_lift"], FILL_PARAMS["vv_lift_floor"]
+    slope = 36 * DEG
+    devs_deg = [-20, 0, 5, 8, 12, 16, 20, 40]
+    got = [fill(ruleset, "velocity_vector", 1.0, edge_depth=1.0, edge_bearing=slope + d * DEG)["lift"] for d in devs_deg]
+    for d, g in zip(devs_deg, got):
+        assert g == pytest.approx(lift0 * step3(d * DEG, 5 * DEG, 1.0, 20 * DEG, floor), abs=1e-9), f"dev {d}"
+    assert nonincreasing(got)
+    assert got[0] == got[1] == got[2] == pytest.approx(lift0) and got[3] < lift0
+    assert got[-1] == pytest.approx(lift0 * floor)
+
+
+def test_keep_moving_pushes_harder_as_the_machine_slows_until_the_bucket_looks_full(ruleset):
+    """Below keep_speed the throttle rises above the base, monotonically as the machine slows,
+    to base + push_gain at keep_speed - keep_band and below (standing or backing off included);
+    at full_fill the push is off."""
+    base, gain = FILL_PARAMS["fill_throttle"], FILL_PARAMS["push_gain"]
+    speeds = [1.0, 0.5, 0.45, 0.4, 0.3, 0.2, 0.1, 0.0, -0.3]
+    got = [fill(ruleset, "keep_moving", 1.0, speed=v)["throttle"] for v in speeds]
+    for v, g in zip(speeds, got):
+        assert g == pytest.approx(base + step3(v, 0.2, gain, 0.5, 0.0), abs=1e-9), f"speed {v}"
+    assert nondecreasing(got)
+    assert got[0] == got[1] == pytest.approx(base) and got[2] > base
+    assert got[5] == pytest.approx(base + gain) and got[-1] == pytest.approx(base + gain)
+    full = fill(ruleset, "keep_moving", 1.0, speed=0.0, bucket_fill=FILL_PARAMS["full_fill"])
+    assert full["throttle"] == pytest.approx(base)
+
+
+def test_looks_full_curls_the_bucket_out(ruleset):
+    """At fill_target the tilt lever goes fully back and stays there (a latch) until the bucket is
+    at its stop; below it the rule leaves the tilt alone."""
+    target = FILL_PARAMS["fill_target"]
+    assert fill(ruleset, "looks_full", 0.5, bucket_fill=target - 0.01)["tilt"] == 0.0
+    assert fill(ruleset, "looks_full", 0.5, bucket_fill=target)["tilt"] == pytest.approx(1.0)
+    assert fill(ruleset, "looks_full", 0.5, bucket_fill=1.1, bucket_tilted_back=1.0)["tilt"] == 0.0
+
+
 def test_bucket_attitude_curls_back_when_gamma_or_alpha_exceeds_its_target(ruleset):
     """The tilt rises with the larger excess of gamma over attack_target and of alpha over
     clearance_target, monotonically from 0 at the target to attitude_gain a band above it; with
@@ -218,6 +270,12 @@ def test_bucket_attitude_curls_back_when_gamma_or_alpha_exceeds_its_target(rules
     # both at their targets or below: no curl (the bucket attitude is already right)
     for a, c in ((10, 5), (0, 0), (-20, -10)):
         assert fill(ruleset, "bucket_attitude", 1.0, attack_angle=a * DEG, clearance_angle=c * DEG)["tilt"] == 0.0
+    # nothing in the bucket yet: no curl; the rule fades in between curl_fill_start and curl_fill_full
+    fills = [0.0, 0.2, 0.3, 0.4, 0.5, 0.9]
+    gated = [fill(ruleset, "bucket_attitude", 1.0, attack_angle=40 * DEG, bucket_fill=f)["tilt"] for f in fills]
+    for f, g in zip(fills, gated):
+        assert g == pytest.approx(gain * step3(f, 0.2, 0.0, 0.5, 1.0), abs=1e-9), f"fill {f}"
+    assert gated[0] == gated[1] == 0.0 and nondecreasing(gated) and gated[-1] == pytest.approx(gain)
 
 
 def _trigger_sweep(ruleset, rule, signal, threshold_deg):
