@@ -47,11 +47,14 @@ BLOCK = 100  # calls per timed block (2 s of operator time: the fill never times
 def fill_trace(n: int = BLOCK) -> list[dict[str, float]]:
     """Signals of a bucket fill that stalls and breaks out, so that every fill rule acts.
 
-    Slip bursts, a pile face the bucket deviates from, the machine pushing in at 3 km/h and
-    slowing to a stand within 0.6 s (standing from about 0.52 s, a stall from about 1.12 s:
-    `breakout` crowds), the bucket filling past ``full_fill`` at 1.5 s (`breakout` curls out),
-    then the arm rising past ``exit_lift_angle`` at 1.7 s (exit trigger 2 takes over) and the
-    bucket rolling past ``exit_bucket_to_slope`` at about 1.9 s (exit trigger 1 takes over).
+    Slip bursts, a pile face the bucket deviates from (the velocity vector pushes and eases the
+    lift), the machine pushing in at 3 km/h and slowing to a stand within 0.6 s (`keep_moving`
+    presses the pedal; standing from about 0.52 s, a stall from about 1.12 s: `breakout` crowds),
+    the bucket filling from 0.2 (the attitude rule fades in up to 0.5) past ``full_fill`` at
+    1.45 s (`breakout` curls out, the push stops) and past ``fill_target`` at 1.75 s
+    (`looks_full` takes over), then the arm rising past ``exit_lift_angle`` at about 1.83 s
+    (exit trigger 2 takes over) and the bucket rolling past ``exit_bucket_to_slope`` at about
+    1.9 s (exit trigger 1 takes over).
     """
     names = [s.name for s in wheel_loader_spec("bench", H).signals]
     out = []
@@ -63,14 +66,14 @@ def fill_trace(n: int = BLOCK) -> list[dict[str, float]]:
             speed=3.0 / 3.6 * max(0.0, 1.0 - t / 0.6),
             bucket_fill=0.2 + 0.4 * t,
             wheel_slip=0.25 + 0.25 * math.sin(2.1 * t),
-            edge_bearing=math.radians(20 + 15 * math.sin(1.3 * t)),
+            edge_bearing=math.radians(40 + 15 * math.sin(1.3 * t)),
             pile_slope=math.radians(36),
             edge_depth=0.1 + 0.3 * t,
             articulation=math.radians(3 * math.sin(0.7 * t)),
             attack_angle=math.radians(8 + 10 * t),
             clearance_angle=math.radians(4 + 8 * t),
             bucket_to_slope=math.radians(-10 + 8 * t),
-            lift_angle=math.radians(-37 + 10 * t),
+            lift_angle=math.radians(-37 + 17.5 * t),
         )
         out.append(s)
     return out
@@ -105,10 +108,10 @@ class HandFill:
     def reset(self) -> None:
         self.t_prev = None
         self.t_entry = 0.0
-        self.thr = self.lift_b = self.steer_b = self.vv = self.tc2 = self.att = self.crowd = 0.0
-        self.tc1 = 1.0
-        self.o1 = self.o2 = self.o3 = 0.0  # ramped tilt overrides start from the previous tilt (neutral)
-        self.latch1 = self.latch2 = self.latch3 = False
+        self.thr = self.lift_b = self.steer_b = self.vv = self.tc2 = self.att = self.crowd = self.keep = 0.0
+        self.tc1 = self.vv_lift = 1.0
+        self.o1 = self.o2 = self.o3 = self.o4 = 0.0  # ramped tilt overrides start from the previous tilt (neutral)
+        self.latch1 = self.latch2 = self.latch3 = self.latch4 = False
         self.slip_int = 0.0
         self.held1 = self.held2 = math.inf
         self.stand_since = math.inf  # when the machine last came to a stand (inf: moving)
@@ -135,40 +138,49 @@ class HandFill:
         if ((tilted and t - self.held1 >= settle) or (out_of_pile and t - self.held2 >= settle)
                 or t - self.t_entry >= p["fill_timeout"] - 1e-9):
             self.left = True
-        # throttle: base ramp, traction control 1 (factor), velocity vector and crowd (added)
+        # throttle: base ramp, traction control 1 (factor), keep moving, velocity vector and crowd
+        # (added)
         self.thr = _ramp(self.thr, p["fill_throttle"], p["pedal_rate"] * dt)
+        full = s["bucket_fill"] >= p["full_fill"]
+        ks = p["keep_speed"]
+        push = _step(s["speed"], ks - p["keep_band"], p["push_gain"], ks, 0.0) if not full else 0.0
+        self.keep = _ramp(self.keep, push, p["pedal_rate"] * dt)
         sl = p["slip_limit"]
         self.tc1 = _ramp(self.tc1, _step(s["wheel_slip"], sl, 1.0, sl + p["slip_band"], p["tc1_floor"]),
                          p["tc1_rate"] * dt)
         vt = p["vv_threshold"]
         dev = s["edge_bearing"] - s["pile_slope"]  # pushes only when the bucket climbs steeper than the face
         self.vv = _ramp(self.vv, _step(dev, vt, 0.0, vt + p["vv_band"], p["vv_gain"]), p["vv_rate"] * dt)
-        full = s["bucket_fill"] >= p["full_fill"]
         self.crowd = _ramp(self.crowd, p["crowd_gain"] if stalled and not full else 0.0, p["crowd_rate"] * dt)
-        throttle = min(max(self.thr * self.tc1 + self.vv + self.crowd, 0.0), 1.0)
+        throttle = min(max(self.thr * self.tc1 + self.keep + self.vv + self.crowd, 0.0), 1.0)
         # steer back to straight
         sb = p["steer_band"]
         self.steer_b = _ramp(self.steer_b, _step(s["articulation"], -sb, 1.0, sb, -1.0), p["steer_rate"] * dt)
         steer = min(max(self.steer_b, -1.0), 1.0)
-        # lift: depth-driven base plus traction control 2 on integrated slip
+        # lift: depth-driven base, eased by the velocity vector (factor), plus traction control 2 on
+        # integrated slip
         lever = p["lever_rate"] * dt
+        self.vv_lift = _ramp(self.vv_lift, _step(dev, vt, 1.0, vt + p["vv_band"], p["vv_lift_floor"]), lever)
         self.lift_b = _ramp(self.lift_b, _step(s["edge_depth"], p["lift_depth_start"], 0.0,
                                                p["lift_depth_full"], p["fill_lift"]), lever)
         self.slip_int += s["wheel_slip"] * dt
         si = p["slip_integral_limit"]
         self.tc2 = _ramp(self.tc2, _step(self.slip_int, si, 0.0, si + p["slip_integral_band"], p["tc2_lift"]),
                          p["tc2_rate"] * dt)
-        lift = min(max(self.lift_b + self.tc2, -1.0), 1.0)
-        # tilt: attitude control (added); exit triggers 1 and 2, then breakout (overrides in written
-        # order, each latched until tilted back)
+        lift = min(max(self.lift_b * self.vv_lift + self.tc2, -1.0), 1.0)
+        # tilt: attitude control (added, once there is material in the bucket); exit triggers 1 and
+        # 2, looks full, then breakout (overrides in written order, each latched until tilted back)
         excess = max(s["attack_angle"] - p["attack_target"], s["clearance_angle"] - p["clearance_target"])
-        self.att = _ramp(self.att, _step(excess, 0.0, 0.0, p["attitude_band"], p["attitude_gain"]), lever)
+        curl = _step(s["bucket_fill"], p["curl_fill_start"], 0.0, p["curl_fill_full"], 1.0)
+        self.att = _ramp(self.att, _step(excess, 0.0, 0.0, p["attitude_band"], p["attitude_gain"]) * curl, lever)
         self.latch1 = bool(self.latch1 or s["bucket_to_slope"] > p["exit_bucket_to_slope"]) and not tilted
         self.latch2 = bool(self.latch2 or s["lift_angle"] > p["exit_lift_angle"]) and not tilted
-        self.latch3 = bool(self.latch3 or (stalled and full) or given_up) and not tilted
+        self.latch3 = bool(self.latch3 or s["bucket_fill"] >= p["fill_target"]) and not tilted
+        self.latch4 = bool(self.latch4 or (stalled and full) or given_up) and not tilted
         r1 = _ramp(self.o1, 1.0, lever)
         r2 = _ramp(self.o2, 1.0, lever)
         r3 = _ramp(self.o3, 1.0, lever)
+        r4 = _ramp(self.o4, 1.0, lever)
         tilt = 0.0 + self.att
         win = 0
         if self.latch1:
@@ -177,10 +189,13 @@ class HandFill:
             tilt, win = r2, 2
         elif self.latch3:
             tilt, win = r3, 3
+        elif self.latch4:
+            tilt, win = r4, 4
         tilt = min(max(tilt, -1.0), 1.0)
         self.o1 = r1 if win == 1 else tilt
         self.o2 = r2 if win == 2 else tilt
         self.o3 = r3 if win == 3 else tilt
+        self.o4 = r4 if win == 4 else tilt
         self.win = win  # which tilt override acted (0: none); the benchmark checks its trace uses all
         return {"throttle": throttle, "brake": 0.0, "steer": steer, "lift": lift, "tilt": tilt, "gear": "F1"}
 
@@ -317,7 +332,7 @@ def main(argv: list[str] | None = None) -> int:
     # (b) must be the same rules as (a): same outputs on the whole trace
     op.start_in("fill")
     worst = 0.0
-    winners, crowded = set(), False
+    winners, crowded, pushed, eased, gated = set(), False, False, False, False
     for k, s in enumerate(trace):
         a, b = op.step(k * H, s), hand.step(k * H, s)
         worst = max([worst] + [abs(a[c] - b[c]) for c in ("throttle", "steer", "lift", "tilt")])
@@ -325,9 +340,13 @@ def main(argv: list[str] | None = None) -> int:
             raise SystemExit("benchmark trace left the fill phase or the gear differs")
         winners.add(hand.win)
         crowded = crowded or hand.crowd > 0.0
-    if not ({0, 1, 2, 3} <= winners and crowded):
+        pushed = pushed or hand.keep > 0.0
+        eased = eased or (hand.vv > 0.0 and hand.vv_lift < 1.0)
+        gated = gated or 0.0 < hand.att < params["attitude_gain"] * (1.0 - 1e-9)
+    if not ({0, 1, 2, 3, 4} <= winners and crowded and pushed and eased and gated):
         raise SystemExit(f"benchmark trace does not exercise every fill rule (tilt overrides {sorted(winners)}, "
-                         f"crowd {crowded}): extend fill_trace")
+                         f"crowd {crowded}, keep moving {pushed}, velocity vector {eased}, curl gate {gated}): "
+                         "extend fill_trace")
     same = worst <= 1e-12
 
     def run_compiled():
