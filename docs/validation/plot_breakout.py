@@ -1,4 +1,4 @@
-"""Draw the fill of one cycle on two machines over time: the breakout rule's stall and crowd.
+"""Draw the fill of one cycle on two machines over time: the push, the stall and the curl-out.
 
 Usage, from the repo root, after the runs of docs/validation.md:
 
@@ -8,7 +8,7 @@ For each run it takes the steady cycle 2 and plots, against the time since the e
 pile: the throttle, the machine speed, the bucket fill (load over heaped volume) with the ruleset's
 ``full_fill`` and the stretch where the operator judged the machine stalled (``op.stalled``), and
 the engine speed.  The bucket_filling figure of a run draws against the edge's x, where a machine
-standing in the pile is a single point; over time the stall and the crowd show.
+standing in the pile is a single point; over time the push, the stall and the curl-out show.
 """
 
 from __future__ import annotations
@@ -71,7 +71,7 @@ def main(argv: list[str]) -> int:
     axes[2].legend(loc="lower right", fontsize=8)
     for ax in axes:
         ax.grid(alpha=0.3)
-    fig.suptitle("The fill with the same rules: stall, crowd and curl-out", fontsize=12)
+    fig.suptitle("The fill with the same rules: push, stall and curl-out", fontsize=12)
     fig.tight_layout()
     fig.savefig(argv[2], dpi=110)
     print(f"wrote {argv[2]}")
