@@ -42,6 +42,14 @@ STOP_TOL = math.radians(1.5)
 FORCE_TAU = 0.1  # s, low-pass of digging_force and tractive_force
 
 
+def _fit_slope(xs: np.ndarray, ys: np.ndarray) -> float:
+    """Angle of the least-squares line through (xs, ys), clamped to [0, pi/2] (0 for one x)."""
+    xm = xs - xs.mean()
+    den = float(np.dot(xm, xm))
+    k = float(np.dot(xm, ys - ys.mean())) / den if den > 0 else 0.0
+    return min(max(math.atan(k), 0.0), math.pi / 2)
+
+
 class Simulation:
     def __init__(self, machine, site, *, seed: int, animate: bool, particles: int | None, dt: float,
                  iterations: int, sleep: bool, use_cache: bool, frame_interval: float, jam_time: float,
@@ -205,11 +213,7 @@ class Simulation:
         mask = ys > 0.05
         if mask.sum() < 3:
             return 0.0
-        xs, ys = xs[mask], ys[mask]
-        xm = xs - xs.mean()
-        den = float(np.dot(xm, xm))
-        k = float(np.dot(xm, ys - ys.mean())) / den if den > 0 else 0.0
-        return min(max(math.atan(k), 0.0), math.pi / 2)
+        return _fit_slope(xs[mask], ys[mask])
 
     def _face_slope(self, x: float) -> float:
         """epsilon for an edge at ``x``: the slope of the pile's face as the operator sees it, from the
@@ -233,11 +237,7 @@ class Simulation:
         sel = np.flatnonzero((face >= 0.1 * top) & (face <= 0.9 * top))
         if sel.shape[0] < 3:
             return self._slope_at(self.toe)
-        xs = sel * BIN
-        yv = face[sel]
-        xm = xs - xs.mean()
-        k = float(np.dot(xm, yv - yv.mean())) / float(np.dot(xm, xm))
-        return min(max(math.atan(k), 0.0), math.pi / 2)
+        return _fit_slope(sel * BIN, face[sel])
 
     def _contact_forces(self, dts: float) -> tuple[float, float]:
         """Horizontal push of the particles on the bucket (+ resists forward motion) and the tyres'
