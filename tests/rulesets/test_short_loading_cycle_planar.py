@@ -5,7 +5,7 @@ One module-scoped run of ``ruledsl run --plant planar --cycles 3`` (default mach
 bands are asserted per cycle as the issue states them. The fill factor scatters by about +-0.1
 from pile to pile (a different seed builds a different pile, and a particle pile is chaotic: a
 last-bit difference grows into a different dig), so the test asserts what held on every pile
-tried (seeds 0-4 in docs/validation.md: means 0.67-0.76, no cycle under 0.59): the mean over the
+tried (seeds 0-9 in docs/validation.md: three-cycle means 0.66-0.76, no cycle under 0.59): the mean over the
 three cycles in the 0.6-1.15 band and no cycle under 0.5. The per-cycle band on seed 0
 (0.705 / 0.724 / 0.714) is shown in docs/validation.md.
 """
