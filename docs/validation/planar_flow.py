@@ -57,7 +57,9 @@ def draw(snaps: list[dict], path: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rated = 1600.0 * 3.4  # default site density x heaped volume
+    from plants.machine import Machine, Site
+
+    rated = Machine().bucket.heaped_volume_m3 * Site().pile.bulk_density_kg_m3  # the default run's
     final = snaps[-1]["inb"]
     fig, axs = plt.subplots(2, 4, figsize=(16, 7.5))
     for ax, s in zip(axs.flat, snaps):

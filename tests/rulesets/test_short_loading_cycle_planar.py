@@ -17,10 +17,12 @@ from pathlib import Path
 
 import pytest
 
+from plants.machine import Machine, Site
 from ruledsl.run import RunSpec, run
 
 RULES = Path(__file__).resolve().parents[2] / "rulesets" / "short_loading_cycle.rules"
-RATED_KG = 3.4 * 1600.0  # heaped volume x the default site's bulk density
+# the rated load: heaped volume of the default bucket x bulk density of the default site
+RATED_KG = Machine().bucket.heaped_volume_m3 * Site().pile.bulk_density_kg_m3
 
 
 @pytest.fixture(scope="module")
