@@ -12,7 +12,9 @@ compile); the result is a :class:`~ruledsl.lang.runtime.operator.CompiledRuleset
 from __future__ import annotations
 
 import functools
+import hashlib
 import os
+import threading
 from collections.abc import Mapping
 
 from .lang import examples
@@ -21,7 +23,19 @@ from .lang.examples import ExampleResult, run_examples
 from .lang.runtime.operator import BatchOperator, CompiledRuleset, Operator
 from .plant.interface import PlantSpec, default_plant, load_plant
 
-__all__ = ["BatchOperator", "CompiledRuleset", "ExampleResult", "Operator", "evaluate", "load", "run_examples"]
+__all__ = [
+    "BatchOperator", "CompiledRuleset", "ExampleResult", "Operator", "clear_cache", "evaluate", "load", "run_examples",
+]
+
+# The rulesets loaded in this process: (kind, file name, sha256 of the text, id of the spec) ->
+# (spec, CompiledRuleset).  Parsing, checking and compiling are deterministic in the text, the
+# file name the spans carry and the plant's spec, and the grammar, checker and compiler are those
+# of the running process, so a hit is what a fresh load would make: the same AST, the same
+# diagnostics (warnings with their spans), the same generated code.  A CompiledRuleset is frozen
+# (``with_params`` makes a new one), so sharing it between runs is safe.
+_CACHE: dict[tuple, tuple] = {}
+_CACHE_SIZE = 8
+_CACHE_LOCK = threading.Lock()
 
 
 def resolve_spec(plant: str | PlantSpec | None) -> PlantSpec:
@@ -40,6 +54,7 @@ def load(
     *,
     plant: str | PlantSpec | None = None,
     params: Mapping[str, float] | None = None,
+    cache: bool = True,
 ) -> CompiledRuleset:
     """Parse, check and compile a rule file (a path) or rule text (a str containing a newline).
 
@@ -47,16 +62,46 @@ def load(
     signals and inputs it offers.  ``params`` overrides param defaults (SI values).  Errors are
     :class:`~ruledsl.errors.DslSyntaxError`, :class:`~ruledsl.errors.CheckError` (with file,
     line and column) or :class:`~ruledsl.errors.ConfigError` (an unknown param).
+
+    The file is read every time; a text this process has already loaded for the same spec (the
+    same bytes under the same name) is not parsed, checked and compiled again (``cache=False``
+    does it all anew; :func:`clear_cache` forgets every loaded ruleset).  A sweep's or a
+    benchmark's repeated runs so pay the load once.  Errors are not kept: a file with an error
+    is read and reported again on every load.
     """
     from .lang.check.checker import check
-    from .lang.syntax import parse_file, parse_text
+    from .lang.syntax import parse_bytes, parse_text, read_file
 
+    spec = resolve_spec(plant)
     if isinstance(path_or_text, str) and "\n" in path_or_text:
-        ruleset = parse_text(path_or_text, "<text>")
+        text = path_or_text
+        key = ("text", "<text>", hashlib.sha256(text.encode("utf-8", "surrogatepass")).hexdigest(), id(spec))
+
+        def parse():
+            return parse_text(text, "<text>")
     else:
-        ruleset = parse_file(os.fspath(path_or_text))
-    checked = check(ruleset, resolve_spec(plant))
-    return compile_ruleset(checked).with_params(params)
+        data, name = read_file(os.fspath(path_or_text))
+        key = ("file", name, hashlib.sha256(data).hexdigest(), id(spec))
+
+        def parse():
+            return parse_bytes(data, name)
+    hit = _CACHE.get(key) if cache else None
+    if hit is not None and hit[0] is spec:
+        compiled = hit[1]
+    else:
+        compiled = compile_ruleset(check(parse(), spec))
+        if cache:
+            with _CACHE_LOCK:
+                while len(_CACHE) >= _CACHE_SIZE:
+                    del _CACHE[next(iter(_CACHE))]  # the oldest first
+                _CACHE[key] = (spec, compiled)  # the spec is kept too, so its id cannot be reused
+    return compiled.with_params(params)
+
+
+def clear_cache() -> None:
+    """Forget the rulesets :func:`load` keeps (see there)."""
+    with _CACHE_LOCK:
+        _CACHE.clear()
 
 
 @functools.wraps(examples.evaluate)

@@ -28,7 +28,7 @@ from .tree import EXPR_RULES, KEYWORDS, TreeBuilder
 
 __all__ = [
     "KEYWORDS", "MAX_BYTES", "MAX_DEPTH", "MAX_LINE", "build_parser", "get_parser", "parse_bytes", "parse_file",
-    "parse_text", "printable_path",
+    "parse_text", "printable_path", "read_file",
 ]
 
 GRAMMAR_PATH = Path(__file__).with_name("grammar.lark")
@@ -123,6 +123,13 @@ def get_parser() -> Lark:
 # ------------------------------------------------------------------------------------ entry points
 def parse_file(path) -> ast.Ruleset:
     """Read ``path`` as bytes and parse it; every failure is a DslSyntaxError naming the file."""
+    data, name = read_file(path)
+    return parse_bytes(data, name)
+
+
+def read_file(path) -> tuple[bytes, str]:
+    """``(bytes, printable name)`` of the rule file ``path``, as :func:`parse_file` reads it; a file
+    that cannot be read is a DslSyntaxError naming it."""
     raw = os.fspath(path)
     if isinstance(raw, bytes):
         raw = os.fsdecode(raw)
@@ -148,7 +155,7 @@ def parse_file(path) -> ast.Ruleset:
         raise DslSyntaxError("permission denied", where) from None
     except OSError as exc:
         raise DslSyntaxError(f"cannot read the file: {exc.strerror or exc}", where) from None
-    return parse_bytes(data, name)
+    return data, name
 
 
 def printable_path(path: str) -> str:
