@@ -247,6 +247,8 @@ class Plant(Protocol):
 
 
 def validate_step(spec: PlantSpec, h: float) -> None:
+    if h.__class__ is float and 0.0 < h <= spec.max_step * (1 + TOL):  # the every-step case, at once
+        return
     if not isinstance(h, (int, float)) or isinstance(h, bool) or not math.isfinite(h) or h <= 0:
         raise PlantInputError(f"plant {spec.name!r}: step size must be a finite number > 0, got {h!r}")
     if h > spec.max_step * (1 + TOL):
@@ -256,8 +258,43 @@ def validate_step(spec: PlantSpec, h: float) -> None:
         )
 
 
+# Per spec (by identity), what validate_inputs checks every step: (spec, continuous inputs with
+# their bounds widened by TOL, discrete inputs with their choices, the number of inputs).
+_POLICIES: dict[int, tuple] = {}
+
+
+def _policy(spec: PlantSpec) -> tuple:
+    hit = _POLICIES.get(id(spec))
+    if hit is None or hit[0] is not spec:
+        cont = tuple((i.name, i.low - TOL, i.high + TOL) for i in spec.inputs if i.choices is None)
+        disc = tuple((i.name, i.choices) for i in spec.inputs if i.choices is not None)
+        hit = (spec, cont, disc, len(spec.inputs))
+        if len(_POLICIES) >= 64:
+            _POLICIES.clear()
+        _POLICIES[id(spec)] = hit  # the spec is kept too, so its id cannot be reused
+    return hit
+
+
 def validate_inputs(spec: PlantSpec, inputs: Mapping[str, float | str]) -> None:
     """Apply the input policy of this module; raise PlantInputError on the first violation."""
+    # The every-step case first: each input there (and no other), every number a float within its
+    # range, every choice one of its choices.  Anything else takes the checks below, which name
+    # the first violation (or let an int or a numpy float pass).
+    _, cont, disc, n = _policy(spec)
+    try:
+        if len(inputs) == n:
+            for name, lo, hi in cont:
+                v = inputs[name]
+                if not (v.__class__ is float and lo <= v <= hi):
+                    break
+            else:
+                for name, choices in disc:
+                    if inputs[name] not in choices:
+                        break
+                else:
+                    return
+    except (KeyError, TypeError):
+        pass
     for inp in spec.inputs:
         if inp.name not in inputs:
             raise PlantInputError(f"plant {spec.name!r}: missing input {inp.name!r}")

@@ -156,6 +156,32 @@ def test_validate_inputs_policy():
     validate_step(SPEC, 0.05)
 
 
+def test_validate_inputs_quick_path_passes_and_refuses_what_the_policy_does():
+    import numpy as np
+
+    # what the every-step shortcut does not take goes through the full checks: ints, numpy floats
+    # and values on the tolerance pass; the first violation is named in the same words
+    for ok in ({"throttle": 1, "gear": "N"}, {"throttle": np.float64(0.25), "gear": "R"},
+               {"throttle": -1e-10, "gear": "F"}):
+        validate_inputs(SPEC, ok)
+    cases = [
+        ({"throttle": 0.5, "extra": 1.0}, "missing input 'gear'"),  # as many keys as inputs, one wrong
+        ({"throttle": 1.0 + 1e-6, "gear": "F"}, "input 'throttle' = 1.000001 is outside [0.0, 1.0]"),
+        ({"throttle": float("inf"), "gear": "F"}, "must be a finite number, got inf"),
+        ({"throttle": "0.5", "gear": "F"}, "must be a finite number, got '0.5'"),
+        ({"throttle": 0.5, "gear": 1}, "must be one of F, N, R; got 1"),
+        ({"throttle": 0.5, "gear": "F", "extra": 1.0}, "unknown input(s) extra"),
+    ]
+    for inputs, words in cases:
+        with pytest.raises(PlantInputError) as exc:
+            validate_inputs(SPEC, inputs)
+        assert words in str(exc.value)
+    validate_step(SPEC, 0.05 * (1 + 1e-10))  # the tolerance, on the shortcut too
+    for h in (float("nan"), True, 1e-3j):
+        with pytest.raises(PlantInputError):
+            validate_step(SPEC, h)
+
+
 def test_unknown_plant_has_a_hint():
     with pytest.raises(PlantError, match="unknown plant"):
         load_plant("no-such-plant")
