@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import os
+import struct
 from array import array
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -46,6 +47,11 @@ class Recorder:
         self._nan_lets = [math.nan] * len(self._let_names)
         self._pick_inputs = _picker(self.continuous)
         self._pick_signals = _picker(self.signal_names)
+        self._pick_disc = _picker(self.discrete)
+        self._let_pickers: dict[tuple[str, ...], Callable[[tuple], tuple]] = {}
+        # a row's numbers packed at once (array.extend converts a tuple item by item, ~5x slower)
+        self._pack_num = struct.Struct(f"{self.width}d").pack
+        self._pack_lets = struct.Struct(f"{len(self._let_names)}d").pack
 
     @property
     def lets(self) -> list[str]:
@@ -69,24 +75,43 @@ class Recorder:
     ) -> None:
         """Append one row; a missing signal or let becomes NaN.  Values must be numbers (or bools)."""
         nan = math.nan
-        self._num.extend(self._pick_inputs(inputs))
+        picked = self._pick_inputs(inputs)
         try:
-            self._num.extend(self._pick_signals(observation))  # every signal there: the fast path
+            row = (*picked, *self._pick_signals(observation))  # every signal there: the fast path
         except KeyError:
             get = observation.get
-            self._num.extend([get(n, nan) for n in self.signal_names])
+            row = (*picked, *[get(n, nan) for n in self.signal_names])
+        try:
+            self._num.frombytes(self._pack_num(*row))
+        except struct.error:  # not all floats (or ints, or bools): array says which it cannot take
+            self._num.extend(row)
         if values:
-            if not values.keys() <= self._let_set:  # a let seen for the first time: a new column
-                self._widen([n for n in values if n not in self._let_set])
-            vget = values.get
-            self._lets.extend([vget(n, nan) for n in self._let_names])
+            names = tuple(values)
+            pick = self._let_pickers.get(names)
+            if pick is None:
+                if not values.keys() <= self._let_set:  # a let seen for the first time: a new column
+                    self._widen([n for n in values if n not in self._let_set])
+                pick = self._let_picker(names)
+            lets = pick((*values.values(), nan))  # each let's value, NaN for those the phase lacks
+            try:
+                self._lets.frombytes(self._pack_lets(*lets))
+            except struct.error:
+                self._lets.extend(lets)
         elif self._nan_lets:
             self._lets.extend(self._nan_lets)
         self.t.append(t)
         self.phase.append(phase)
         self.cycle.append(cycle)
         if self.discrete:
-            self._disc.append(tuple(str(inputs[n]) for n in self.discrete))
+            self._disc.append(tuple(map(str, self._pick_disc(inputs))))
+
+    def _let_picker(self, names: tuple[str, ...]) -> Callable[[tuple], tuple]:
+        """``(*values, nan) -> every let's value in column order`` for a step whose lets are ``names``
+        in this order (one per phase: the operator names a phase's lets in the same order each step)."""
+        where = {n: i for i, n in enumerate(names)}
+        pick = _picker([where.get(n, len(names)) for n in self._let_names])
+        self._let_pickers[names] = pick
+        return pick
 
     def _widen(self, new: list[str]) -> None:
         """Add let columns (NaN in the rows so far); rare, so rebuilding the buffer is fine."""
@@ -101,6 +126,8 @@ class Recorder:
         self._let_names.extend(new)
         self._let_set.update(new)
         self._nan_lets = [math.nan] * len(self._let_names)
+        self._pack_lets = struct.Struct(f"{len(self._let_names)}d").pack
+        self._let_pickers.clear()
 
     def _complete_rows(self) -> int:
         """Rows present in every buffer: a Ctrl-C in the middle of :meth:`add` leaves a partial row."""
@@ -159,8 +186,9 @@ def _let_column(name: str) -> str:
     return name if name.startswith("trace.") else f"op.{name}"
 
 
-def _picker(names: Sequence[str]) -> Callable[[Mapping[str, Any]], tuple]:
-    """``mapping -> tuple of mapping[name] for names`` (itemgetter, always a tuple)."""
+def _picker(names: Sequence[Any]) -> Callable[[Any], tuple]:
+    """``mapping -> tuple of mapping[name] for names`` (itemgetter, always a tuple); names may be
+    indices into a sequence too."""
     from operator import itemgetter
 
     if not names:

@@ -57,3 +57,23 @@ def test_a_partial_row_is_dropped():
     r._num.extend([0.5, 2.0])  # what a Ctrl-C between two buffer writes of add() leaves
     df = r.frame()
     assert len(df) == 1 and df["speed"].tolist() == [1.0]
+
+
+def test_lets_in_any_order_per_phase_and_values_that_are_not_floats():
+    r = Recorder(INPUTS, SIGNALS, ["x", "y", "z"])
+    u, obs = {"throttle": 0.5, "gear": "F"}, {"speed": -0.0, "fuel": 2}
+    r.add(0.0, "a", 1, u, obs, {"y": 1.0, "x": 2.0})  # the columns' order, not the phase's
+    r.add(0.1, "b", 1, u, obs, {"z": 3.0})
+    r.add(0.2, "a", 1, u, obs, {"y": 4.0, "x": 5.0})  # phase a's order seen again
+    r.add(0.3, "a", 1, u, obs, {"x": 6.0, "y": False})  # the same lets in another order
+    r.add(0.4, "c", 1, u, obs, {"w": 7.0, "x": 8.0})  # a new let: a new column, NaN before
+    df = r.frame()
+    assert r.lets == ["x", "y", "z", "w"]
+    rows = [[None if math.isnan(v) else v for v in df[c].tolist()] for c in ("op.x", "op.y", "op.z", "op.w")]
+    assert rows == [[2.0, None, 5.0, 6.0, 8.0], [1.0, None, 4.0, 0.0, None],
+                    [None, 3.0, None, None, None], [None, None, None, None, 7.0]]
+    assert df["fuel"].tolist() == [2.0] * 5 and math.copysign(1.0, df["speed"].iloc[0]) == -1.0
+    with np.testing.assert_raises(TypeError):  # a value that is no number is refused, as array refuses it
+        r.add(0.5, "a", 1, u, {"speed": "fast", "fuel": 0.0}, None)
+    with np.testing.assert_raises(TypeError):
+        r.add(0.5, "a", 1, u, obs, {"x": "high"})
