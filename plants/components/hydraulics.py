@@ -165,8 +165,8 @@ class HydraulicsModel:
         ll, tl = (linkage.lift_lever, linkage.tilt_lever) if levers is None else levers
         p_max, p_sb, a_lift, q_valve = self.p_max, self.p_standby, self.a_lift, self.q_valve
         lift_min, lift_max = linkage.lift_min, linkage.lift_max
-        p_lift_need = (max(lift_torque, 0.0)) / (ll * a_lift)
-        p_tilt_need = (max(tilt_torque, 0.0)) / (tl * self.a_tilt)
+        p_lift_need = (0.0 if 0.0 > lift_torque else lift_torque) / (ll * a_lift)
+        p_tilt_need = (0.0 if 0.0 > tilt_torque else tilt_torque) / (tl * self.a_tilt)
         if p_lift_need <= p_max:
             p_lift, yield_l = p_lift_need, 0.0
         else:
@@ -179,36 +179,50 @@ class HydraulicsModel:
         lower_rate = dump_rate = 0.0
         if yield_l > 0.0:  # the load pushes the arm down through the relief, whatever the lever
             lower_rate = -yield_l / (a_lift * ll) * _room(lift_angle, lift_min, lift_max, -1.0)
-            lift = min(lift, 0.0) if lift > 0.0 else lift
+            lift = (0.0 if 0.0 < lift else lift) if lift > 0.0 else lift  # min(lift, 0.0)
         if lift > 0.0:
             room = (lift_max - lift_angle) / CUSHION
-            q_l = lift * q_valve * (0.0 if room <= 0.0 else (min(1.0, room)))
+            q_l = lift * q_valve * (0.0 if room <= 0.0 else (room if room < 1.0 else 1.0))  # min(1.0, room)
             free = (p_max - p_sb - p_lift) / (RELIEF_BAND * p_max)
-            q_l *= 0.0 if free <= 0.0 else (min(1.0, free))
+            q_l *= 0.0 if free <= 0.0 else (free if free < 1.0 else 1.0)
         elif lift < 0.0:
             room = _room(lift_angle, lift_min, lift_max, -1.0)
-            lower_rate = min(lower_rate, lift * self.lower_factor * q_valve / (a_lift * ll) * room)
+            lowered = lift * self.lower_factor * q_valve / (a_lift * ll) * room
+            if lowered < lower_rate:  # min(lower_rate, lowered)
+                lower_rate = lowered
         if tilt > 0.0 and yield_t <= 0.0:
             room = (linkage.tilt_max - tilt_angle) / CUSHION
-            q_t = tilt * q_valve * (0.0 if room <= 0.0 else (min(1.0, room)))
+            q_t = tilt * q_valve * (0.0 if room <= 0.0 else (room if room < 1.0 else 1.0))
             free = (p_max - p_sb - p_tilt) / (RELIEF_BAND * p_max)
-            q_t *= 0.0 if free <= 0.0 else (min(1.0, free))
+            q_t *= 0.0 if free <= 0.0 else (free if free < 1.0 else 1.0)
         elif tilt < 0.0:
             q_t = -tilt * q_valve * _room(tilt_angle, linkage.tilt_min, linkage.tilt_max, -1.0)
-        q_avail = self.displacement * (max(w, 0.0)) / (2.0 * math.pi) * self.eta_v
+        q_avail = self.displacement * (0.0 if 0.0 > w else w) / (2.0 * math.pi) * self.eta_v
         q_sb = STANDBY_FLOW * q_avail
         demand = q_l + q_t
         share = 1.0
         if demand > q_avail - q_sb and demand > 0.0:
-            share = max(q_avail - q_sb, 0.0) / demand
+            spare = q_avail - q_sb
+            share = (0.0 if 0.0 > spare else spare) / demand  # max(q_avail - q_sb, 0.0) / demand
         eta_m = self.eta_m
         if demand > 0.0 and w > 1e-6:
             # anti-stall: the flow whose torque the engine speed allows (standby flow at standby first)
-            p_work = min(max(p_lift if q_l > 0.0 else 0.0, p_tilt if q_t > 0.0 else 0.0) + p_sb, p_max)
+            p_l = p_lift if q_l > 0.0 else 0.0
+            p_t = p_tilt if q_t > 0.0 else 0.0
+            p_work = (p_t if p_t > p_l else p_l) + p_sb  # min(max(p_l, p_t) + p_sb, p_max)
+            if p_max < p_work:
+                p_work = p_max
             per_flow = p_work * (2.0 * math.pi / (w * self.eta_v)) / (2.0 * math.pi * eta_m)  # N m per m^3/s
-            allowed = (self.torque_limit(w) - per_flow * q_sb) / per_flow
+            if w >= self.w_as1:  # torque_limit(w)
+                limit = p_max * self.displacement / (2.0 * math.pi * eta_m)  # pump_torque(p_max, ...)
+            elif w <= self.w_as0:
+                limit = 0.0
+            else:
+                limit = (p_max * self.displacement / (2.0 * math.pi * eta_m) * (w - self.w_as0)
+                         / (self.w_as1 - self.w_as0))
+            allowed = (limit - per_flow * q_sb) / per_flow
             if demand * share > allowed:
-                share = max(allowed, 0.0) / demand
+                share = (0.0 if 0.0 > allowed else allowed) / demand
         q_l *= share
         q_t *= share
         if yield_t > 0.0:  # the pile tips the bucket forward through the tilt relief
@@ -223,8 +237,10 @@ class HydraulicsModel:
             p_t_active = p_tilt if q_t > 0.0 else 0.0
         lift_rate = q_l / (a_lift * ll) if lift > 0.0 else lower_rate
         p_l_active = p_lift if q_l > 0.0 else 0.0
-        pressure = (max(p_l_active, p_t_active)) + p_sb  # min(max(..) + p_sb, p_max)
-        pressure = min(pressure, p_max)
+        # min(max(p_l_active, p_t_active) + p_sb, p_max)
+        pressure = (p_t_active if p_t_active > p_l_active else p_l_active) + p_sb
+        if p_max < pressure:
+            pressure = p_max
         flow = q_l + q_t + q_sb
         if w > 1e-6:
             disp = flow * 2.0 * math.pi / (w * self.eta_v)

@@ -31,7 +31,7 @@ from plants.components.engine import EngineModel
 from plants.components.hydraulics import HydraulicsModel
 from plants.components.linkage import DEG, LinkageModel
 from plants.components.pile import PileModel
-from plants.components.steering import articulation_rate, heading_rate
+from plants.components.steering import articulation_rate
 from plants.components.transmission import TransmissionModel
 from plants.components.tyre import V_EPS, axle_loads
 
@@ -153,12 +153,23 @@ def derivatives(p: LumpedParams, x: list[float], u: tuple, want_aux: bool = Fals
     ratio, throttle, brake, steer, lift, tilt = u
     we, te, ww, v, wt, tl, tt, vol, X, Y, psi, phi = x[:12]
     link, pile, hyd_m, eng = p.link, p.pile, p.hyd, p.engine
-    m_load = p.density * (max(0.0, vol))  # max(0.0, vol); max/min of two written out below
+    # max(a, b) and min(a, b) of two floats are written out as (b if b > a else a) and
+    # (b if b < a else a): what the builtins do, NaN and signed zeros included, without the call
+    m_load = p.density * (vol if vol > 0.0 else 0.0)  # max(0.0, vol)
     mass = p.mass_op + m_load
 
-    # --- linkage and pile
-    pose = link.pose(tl, tt)
-    beta, _, hy, efwd, ey, lx, ly = pose[:7]
+    # --- linkage and pile: LinkageModel.pose, pose_torques, pose_levers and pose_edge_rate written
+    # out (the same arithmetic)
+    coupling, arm = link.coupling, link.arm
+    beta = tt + coupling * tl
+    cl, sl = math.cos(tl), math.sin(tl)
+    cb, sb = math.cos(beta), math.sin(beta)
+    hx, hy = link.px + arm * cl, link.py + arm * sl
+    b_depth, h_drop = link.depth, link.hinge_drop
+    efwd = hx + b_depth * cb + h_drop * sb
+    ey = hy + b_depth * sb - h_drop * cb
+    lx = hx + 0.5 * b_depth * cb
+    ly = hy + 0.5 * b_depth * sb
     cpsi, spsi = math.cos(psi), math.sin(psi)
     ex_rel = X + cpsi * efwd - p.toe_x
     fh, fu, dep = x[I_FH], x[I_FU], x[I_DEP]
@@ -167,7 +178,7 @@ def derivatives(p: LumpedParams, x: list[float], u: tuple, want_aux: bool = Fals
         depth = 0.0
     else:
         surf = ex_rel * pile.tan_slope
-        depth = (min(pile.height, surf)) - ey - dep
+        depth = (surf if surf < pile.height else pile.height) - ey - dep  # min(pile.height, surf)
         if not depth > 0.0:
             depth = 0.0
     w_bucket = (p.bucket_mass + m_load) * G
@@ -175,16 +186,36 @@ def derivatives(p: LumpedParams, x: list[float], u: tuple, want_aux: bool = Fals
     # the forces below are those of the state, so the cylinders' rates follow from them without an
     # algebraic loop; a state above the (shrinking) strength falls back to it.  ``opening``: the
     # bucket's tables at this angle, looked up once for the strengths, intake, depletion and spill.
-    opening = pile.opening(beta, pose[9], pose[10]) if depth > 0.0 else None
+    opening = pile.opening(beta, cb, sb) if depth > 0.0 else None
     s_h, v_ratio, s_u = pile.strengths(depth, beta, vol, opening=opening) if opening else (0.0, 0.0, 0.0)
-    f_x = max(fh, 0.0)
-    f_x = min(f_x, s_h)
-    f_up = max(fu, 0.0)
-    f_up = min(f_up, s_u)
+    f_x = 0.0 if 0.0 > fh else fh  # max(fh, 0.0)
+    if s_h < f_x:  # min(f_x, s_h)
+        f_x = s_h
+    f_up = 0.0 if 0.0 > fu else fu
+    if s_u < f_up:
+        f_up = s_u
     f_y = f_x * v_ratio + f_up
-    tq_lift, tq_tilt = link.pose_torques(pose, w_bucket, f_x, f_y)
-    hs = hyd_m.operate(we, lift, tilt, tq_lift, tq_tilt, tl, tt, link, link.pose_levers(pose, tt))
-    erx, ery = link.pose_edge_rate(pose, hs.lift_rate, hs.tilt_rate)
+    px, py = link.px, link.py
+    tq_lift = w_bucket * (lx - px) + f_y * (efwd - px) + f_x * (py - ey) + link.arm_weight * 0.5 * arm * cl
+    tq_tilt = w_bucket * (lx - hx) + f_y * (efwd - hx) + f_x * (hy - ey)
+    g = link.lift_geometry  # the levers at this pose (CylinderGeometry.length_and_lever_cs)
+    if g is None:
+        l_lever = link.lift_lever
+    else:
+        bx, by = cl * g.bx - sl * g.by, sl * g.bx + cl * g.by
+        l_lever = (g.ax * by - g.ay * bx) / math.hypot(bx - g.ax, by - g.ay)
+    g = link.tilt_geometry
+    if g is None:
+        t_lever = link.tilt_lever
+    else:
+        ct, st = math.cos(tt), math.sin(tt)
+        bx, by = ct * g.bx - st * g.by, st * g.bx + ct * g.by
+        t_lever = (g.ax * by - g.ay * bx) / math.hypot(bx - g.ax, by - g.ay)
+    hs = hyd_m.operate(we, lift, tilt, tq_lift, tq_tilt, tl, tt, link, (l_lever, t_lever))
+    lift_rate, tilt_rate = hs.lift_rate, hs.tilt_rate
+    brate = tilt_rate + coupling * lift_rate
+    erx = -arm * sl * lift_rate + (-b_depth * sb + h_drop * cb) * brate
+    ery = arm * cl * lift_rate + (b_depth * cb + h_drop * sb) * brate
     u_e = v + erx
     x_m = p.x_m
     if fh > s_h:
@@ -207,12 +238,14 @@ def derivatives(p: LumpedParams, x: list[float], u: tuple, want_aux: bool = Fals
     tmax = eng.full_load(we)
     # EngineModel.setpoint and .drag, inlined (the same arithmetic)
     tau_dem = eng.droop * (eng.w_low_idle + throttle * p.w_span - we)
-    tau_dem = min(tau_dem, tmax)
-    drag = -(eng.friction * (max(we, 0.0)) / eng.w_rated)
-    tau_dem = max(tau_dem, drag)
+    if tmax < tau_dem:  # min(tau_dem, tmax)
+        tau_dem = tmax
+    drag = -(eng.friction * (0.0 if 0.0 > we else we) / eng.w_rated)
+    if drag > tau_dem:  # max(tau_dem, drag)
+        tau_dem = drag
     if eng.lag > 0.0:
         dte = (tau_dem - te) / eng.lag
-        tau_e = min(te, tmax)
+        tau_e = tmax if tmax < te else te
     else:
         dte = 0.0
         tau_e = tau_dem
@@ -232,13 +265,14 @@ def derivatives(p: LumpedParams, x: list[float], u: tuple, want_aux: bool = Fals
     fz = mass * G + f_y_frame
     a = ww * R
     aa, av = abs(a), abs(v)
-    den = max(aa, av)
-    den = max(den, V_EPS)
+    den = av if av > aa else aa
+    if V_EPS > den:
+        den = V_EPS
     s = (a - v) / den
-    if den == abs(a) and abs(a) >= abs(v) and abs(a) > V_EPS:
+    if den == aa and aa >= av and aa > V_EPS:
         ds_da = 1.0 / den - (a - v) * (1.0 if a > 0 else -1.0) / (den * den)
         ds_dv = -1.0 / den
-    elif den == abs(v) and abs(v) > V_EPS:
+    elif den == av and av > V_EPS:
         ds_da = 1.0 / den
         ds_dv = -1.0 / den - (a - v) * (1.0 if v > 0 else -1.0) / (den * den)
     else:
@@ -267,10 +301,8 @@ def derivatives(p: LumpedParams, x: list[float], u: tuple, want_aux: bool = Fals
     in_pile = depth > 0.0
     if in_pile:
         # velocity of the opening's middle (E + T) / 2 relative to the pile: T is the back-wall top
-        cl, sl, cb, sb = pose[7], pose[8], pose[9], pose[10]
-        brate = hs.tilt_rate + link.coupling * hs.lift_rate
-        arm_rate = link.arm * hs.lift_rate
-        tdrop = pile.bucket.height - link.hinge_drop
+        arm_rate = arm * lift_rate
+        tdrop = pile.bucket.height - h_drop
         u_o = v + 0.5 * (erx - arm_rate * sl - brate * tdrop * cb)
         w_o = 0.5 * (ery + arm_rate * cl - brate * tdrop * sb)
         fill = pile.intake(depth, beta, u_o, w_o, vol, opening=opening, cos_sin=(cb, sb))
@@ -281,7 +313,9 @@ def derivatives(p: LumpedParams, x: list[float], u: tuple, want_aux: bool = Fals
     spill = pile.spill_rate(vol, beta, in_pile, math.atan2(dv, G), opening=opening)
     over = 0.0  # the share of the bucket's outflow that lands in the truck body
     if spill > 0.0 or want_aux:
-        low = min(ey, hy - link.hinge_drop)
+        low = hy - h_drop
+        if not low < ey:  # min(ey, hy - hinge_drop)
+            low = ey
         if low > p.truck_side - 0.1:
             qx = X + cpsi * lx - p.truck_c[0]
             qy = Y + spsi * lx - p.truck_c[1]
@@ -296,13 +330,13 @@ def derivatives(p: LumpedParams, x: list[float], u: tuple, want_aux: bool = Fals
             over = across * along * height
     dphi = articulation_rate(steer, phi, p.phi_rate, p.phi_max, 2.0 * DEG) if steer != 0.0 else 0.0
     half = p.half_wb
-    dpsi = heading_rate(v, phi, dphi, half, half)
+    dpsi = (v * math.sin(phi) + half * dphi) / (half * math.cos(phi) + half)  # steering.heading_rate
     r = we / eng.w_rated  # EngineModel.fuel_rate, written out
     fuel = tau_e * we + eng.p0_rated * r * r
     fuel = fuel / (eng.eta_i * eng.lhv) if fuel > 0.0 else 0.0
     dm_out = p.density * spill
     dx = [
-        dwe, dte, dww, dv, dwt, hs.lift_rate, hs.tilt_rate, fill - spill, v * cpsi, v * spsi, dpsi, dphi,
+        dwe, dte, dww, dv, dwt, lift_rate, tilt_rate, fill - spill, v * cpsi, v * spsi, dpsi, dphi,
         fuel, tau_e * we, tau_p * we, tau_h * we, dm_out * over, dm_out * (1.0 - over),
         dfh, dfu, ddep,
     ]
@@ -384,6 +418,13 @@ def imex_step(p: LumpedParams, x: list[float], u: tuple, h: float, known=None) -
         out[6] = link.tilt_max
     elif out[6] < link.tilt_min:
         out[6] = link.tilt_min
-    for i in (7, I_FH, I_FU, I_DEP):  # max(out[i], 0.0)
-        out[i] = max(out[i], 0.0)
+    # out[i] = max(out[i], 0.0) for the volume and the pile's states
+    if 0.0 > out[7]:
+        out[7] = 0.0
+    if 0.0 > out[I_FH]:
+        out[I_FH] = 0.0
+    if 0.0 > out[I_FU]:
+        out[I_FU] = 0.0
+    if 0.0 > out[I_DEP]:
+        out[I_DEP] = 0.0
     return out
