@@ -24,6 +24,8 @@ boundary after its shift time, so within a step the model is one piecewise-smoot
 from __future__ import annotations
 
 import math
+from itertools import repeat
+from operator import add, mul
 
 from plants.components.brakes import brake_torque, brake_torque_slope
 from plants.components.converter import ConverterModel
@@ -405,7 +407,7 @@ def imex_step(p: LumpedParams, x: list[float], u: tuple, h: float, known=None) -
         det = m11 * m22 - m12 * m21
         d1 = (f1 * m22 - m12 * f2) / det
         d2 = (m11 * f2 - m21 * f1) / det
-    out = [xi + h * di for xi, di in zip(x, dx)]
+    out = list(map(add, x, map(mul, repeat(h), dx)))  # [xi + h * di for xi, di in zip(x, dx)]
     out[2] = x[2] + d1
     out[3] = x[3] + d2
     out[I_FH] = x[I_FH] + (f3 - m32 * d2) / m33

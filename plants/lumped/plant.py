@@ -181,16 +181,19 @@ class LumpedPlant(PlantBase):
         d_pile = p.toe_x - ex_w
         if cpsi > 0.05:
             d_pile /= cpsi
-        d_pile = max(-1e6, min(1e6, d_pile))
+        d_pile = d_pile if d_pile < 1e6 else 1e6  # max(-1e6, min(1e6, d_pile)), NaN included
+        d_pile = d_pile if d_pile > -1e6 else -1e6
         qx, qy = ex_w - p.truck_c[0], ey_w - p.truck_c[1]
         qn = abs(qx * p.truck_n[0] + qy * p.truck_n[1]) - p.truck_half_w
         qt = abs(qx * p.truck_t[0] + qy * p.truck_t[1]) - p.truck_half_l
-        d_truck = math.hypot(max(qn, 0.0), max(qt, 0.0))
+        d_truck = math.hypot(0.0 if 0.0 > qn else qn, 0.0 if 0.0 > qt else qt)  # max(q, 0.0) of each
         half = 0.5 * p.wheelbase
         cab_x, cab_y = X - half * cpsi, Y - half * spsi
         pile_b = wrap_angle(math.atan2(-cab_y, p.toe_x - cab_x) - psi)
         truck_b = wrap_angle(math.atan2(p.truck_c[1] - cab_y, p.truck_c[0] - cab_x) - psi)
-        slip = min(abs(a.slip), 1.0)
+        slip = abs(a.slip)
+        if 1.0 < slip:  # min(abs(slip), 1.0)
+            slip = 1.0
         signals = {
             "speed": v, "wheel_slip": slip, "engine_speed": we, "lift_angle": tl, "bucket_angle": beta,
             "edge_x": a.edge_x, "edge_y": a.edge_y, "edge_depth": a.depth,

@@ -49,7 +49,7 @@ class ControlStep:
             v = float(raw.get(name, neutral))
             if math.isnan(v):
                 return u, name
-            u[name] = lo if v < lo else min(v, hi)
+            u[name] = lo if v < lo else (hi if hi < v else v)  # lo if v < lo else min(v, hi)
         for name, neutral, _choices in self.discrete:
             u[name] = raw.get(name, neutral)
         return u, None
