@@ -51,6 +51,8 @@ __all__ = ["DEFAULTS", "KINDS", "MAX_BYTES", "builtin_path", "field_paths", "lis
            "parse_value"]
 
 KINDS: dict[str, type[BaseModel]] = {"machine": Machine, "site": Site}
+#: The built-in machine and site used when none is named; the specs' ``default_machine`` and
+#: ``default_site`` (:mod:`plants.hooks`) read them here.
 DEFAULTS: dict[str, str] = {"machine": "medium", "site": "default"}
 _FOLDERS = {"machine": "machines", "site": "sites"}
 SET_SOURCE = "--set"

@@ -13,6 +13,10 @@ import math
 
 from ruledsl.plant.interface import Input, Kpi, PlantSpec, Signal
 
+from . import hooks
+from .gym import WheelLoaderTask
+from .report.kpis import cycle_kpis
+
 __all__ = [
     "GEARS",
     "HEADLINE",
@@ -136,24 +140,27 @@ def derived_kpis(cols) -> dict[str, float]:
 def wheel_loader_spec(name: str, max_step: float, doc: str = "", **extra) -> PlantSpec:
     """The PlantSpec of a wheel-loader plant: the shared catalogue plus the plant's own settings.
 
-    Builds without importing scipy or pymunk, so ``ruledsl check`` stays fast.  ``extra`` passes
-    ``kpis``, ``figures``, ``config_loader``, ``task`` (and anything PlantSpec gains) through.
+    Builds without importing scipy, pymunk, pydantic or matplotlib (the hooks of
+    :mod:`plants.hooks` import them when called), so ``ruledsl check`` stays fast.  ``extra``
+    passes ``kpis``, ``figures``, ``config_loader``, ``task`` (and anything PlantSpec gains) through.
     """
-    extra.setdefault("kpis", "plants.report.kpis:cycle_kpis")
-    extra.setdefault("figures", "plants.report.figures:draw_figures")
-    extra.setdefault("config_loader", "plants.config:load_config")
-    extra.setdefault("compare_figures", "plants.report.compare:draw_comparison")
-    extra.setdefault("task", "plants.gym:WheelLoaderTask")
-    extra.setdefault("config_names", "plants.config:list_builtins")
+    extra.setdefault("kpis", cycle_kpis)
+    extra.setdefault("figures", hooks.draw_figures)
+    extra.setdefault("config_loader", hooks.load_config)
+    extra.setdefault("compare_figures", hooks.draw_comparison)
+    extra.setdefault("task", WheelLoaderTask)
+    extra.setdefault("config_names", hooks.config_names)
     extra.setdefault("headline", HEADLINE)
     extra.setdefault("derived_kpis", derived_kpis)
+    extra.setdefault("default_machine", hooks.default_machine)
+    extra.setdefault("default_site", hooks.default_site)
     return PlantSpec(
         name=name,
         signals=SIGNALS,
         inputs=INPUTS,
         max_step=max_step,
-        machine_model="plants.machine:Machine",  # named, so reading the spec skips pydantic
-        site_model="plants.machine:Site",
+        machine_model=hooks.machine_model,  # imported when asked for, so reading the spec skips pydantic
+        site_model=hooks.site_model,
         doc=doc,
         **extra,
     )

@@ -121,8 +121,8 @@ SPEC = PlantSpec(
     max_step=0.1,
     machine_model=ToyMachine,
     site_model=ToySite,
-    kpis="tests.studies_toy:cycle_kpis",
-    config_loader="tests.studies_toy:load_config",
+    kpis=cycle_kpis,
+    config_loader=load_config,
     headline=(Kpi("cycle_time_s", "time", "s", table=True, spread=True), Kpi("fuel_g", "fuel", "g", spread=True)),
 )
 

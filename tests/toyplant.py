@@ -65,8 +65,8 @@ def toy_spec(max_step: float = 0.02) -> PlantSpec:
         max_step=max_step,
         machine_model=ToyMachine,
         site_model=ToySite,
-        kpis="tests.toyplant:toy_kpis",
-        figures="tests.toyplant:toy_figures",
+        kpis=toy_kpis,
+        figures=toy_figures,
     )
 
 

@@ -44,6 +44,46 @@ ACCOUNTING: tuple[Signal, ...] = (
 )
 
 
+def cycle_kpis(df_cycle, *, machine, site, rate: float) -> dict[str, float | None]:
+    """:func:`plants.report.cycle_kpis`, ``particles`` (the pile's size, ``site.pile.particles``) and
+    the bucket's mass balance over the cycle:
+
+    * ``carried_kg``: the mass that rode out of the pile on the bucket (the rise of ``carried_mass``);
+    * ``spilled_kg``: what of it fell beside the truck; ``returned_kg``: what was still in the bucket
+      when it came back to the pile (it is carried out again with the next bucket);
+    * ``payload_kg`` (what reached the truck) is then ``carried_kg - spilled_kg - returned_kg``,
+      particle for particle; ``balance_error`` is the relative miss of that sum (0 when every
+      particle is accounted for).
+
+    The runner averages every numeric per-cycle KPI into ``summary.json``, so ``particles`` appears
+    there beside the lumped plant's keys.
+    """
+    import numpy as np
+
+    from ..report.kpis import column
+    from ..report.kpis import cycle_kpis as wheel_loader_kpis
+
+    out = dict(wheel_loader_kpis(df_cycle, machine=machine, site=site, rate=rate))
+    out["particles"] = int(site.pile.particles)
+    for key, name in (("carried_kg", "carried_mass"), ("spilled_kg", "spilled_mass"),
+                      ("returned_kg", "returned_mass")):
+        vals = column(df_cycle, name)
+        good = vals[np.isfinite(vals)]
+        out[key] = float(good[-1] - good[0]) if good.size else None
+    carried, delivered = out["carried_kg"], out.get("payload_kg")
+    if carried and delivered is not None:
+        out["balance_error"] = (carried - out["spilled_kg"] - out["returned_kg"] - delivered) / carried
+    else:
+        out["balance_error"] = None
+    return out
+
+
+#: ``particles`` is a setting of the run: the summary has the integer, not a mean (``ruledsl.run``).
+cycle_kpis.per_run = ("particles",)
+#: What a cycle delivered to the truck: a completed cycle with 0 is a warning (``ruledsl.timeouts``).
+cycle_kpis.delivered = "payload_kg"
+
+
 class PlanarPlant(PlantBase):
     """The planar plant.  Options (the runner passes ``plant_options`` as keyword arguments):
 
@@ -54,7 +94,7 @@ class PlanarPlant(PlantBase):
     little, so ``sleep=False`` is the reference); ``use_cache``: load and store settled piles (on).
     """
 
-    spec = wheel_loader_spec("planar", max_step=0.05, doc=DOC, kpis="plants.planar.plant:cycle_kpis")
+    spec = wheel_loader_spec("planar", max_step=0.05, doc=DOC, kpis=cycle_kpis)
     spec = dataclasses.replace(spec, signals=spec.signals + ACCOUNTING)
 
     def __init__(self, *, animate: bool = False, particles: int | None = None, dt: float = 1 / 240,
@@ -107,43 +147,3 @@ class PlanarPlant(PlantBase):
         from .view import write_artifacts
 
         return write_artifacts(self._sim, Path(out_dir), animate=self.options["animate"], progress=progress)
-
-
-def cycle_kpis(df_cycle, *, machine, site, rate: float) -> dict[str, float | None]:
-    """:func:`plants.report.cycle_kpis`, ``particles`` (the pile's size, ``site.pile.particles``) and
-    the bucket's mass balance over the cycle:
-
-    * ``carried_kg``: the mass that rode out of the pile on the bucket (the rise of ``carried_mass``);
-    * ``spilled_kg``: what of it fell beside the truck; ``returned_kg``: what was still in the bucket
-      when it came back to the pile (it is carried out again with the next bucket);
-    * ``payload_kg`` (what reached the truck) is then ``carried_kg - spilled_kg - returned_kg``,
-      particle for particle; ``balance_error`` is the relative miss of that sum (0 when every
-      particle is accounted for).
-
-    The runner averages every numeric per-cycle KPI into ``summary.json``, so ``particles`` appears
-    there beside the lumped plant's keys.
-    """
-    import numpy as np
-
-    from ..report.kpis import column
-    from ..report.kpis import cycle_kpis as wheel_loader_kpis
-
-    out = dict(wheel_loader_kpis(df_cycle, machine=machine, site=site, rate=rate))
-    out["particles"] = int(site.pile.particles)
-    for key, name in (("carried_kg", "carried_mass"), ("spilled_kg", "spilled_mass"),
-                      ("returned_kg", "returned_mass")):
-        vals = column(df_cycle, name)
-        good = vals[np.isfinite(vals)]
-        out[key] = float(good[-1] - good[0]) if good.size else None
-    carried, delivered = out["carried_kg"], out.get("payload_kg")
-    if carried and delivered is not None:
-        out["balance_error"] = (carried - out["spilled_kg"] - out["returned_kg"] - delivered) / carried
-    else:
-        out["balance_error"] = None
-    return out
-
-
-#: ``particles`` is a setting of the run: the summary has the integer, not a mean (``ruledsl.run``).
-cycle_kpis.per_run = ("particles",)
-#: What a cycle delivered to the truck: a completed cycle with 0 is a warning (``ruledsl.timeouts``).
-cycle_kpis.delivered = "payload_kg"

@@ -4,8 +4,8 @@
 raises :class:`ConformanceFailure` with what is wrong:
 
 * :func:`check_spec`: the spec is well formed (unique names, ordered ranges, a positive step);
-* :func:`check_hooks`: every hook of the spec is callable and every model a class (those named
-  ``"module:attr"`` are imported: a misspelt name fails here, not when a run ends);
+* :func:`check_hooks`: every model of the spec a class (those the spec imports when asked for are
+  imported here) and the default machine and site built-ins the plant lists;
 * :func:`check_step_before_reset`: ``step`` before ``reset`` raises :class:`~ruledsl.errors.PlantError`;
 * :func:`check_episode`: every step gives the spec's names, floats, finite values while ``ok``, a
   known status, and time advanced exactly by ``h``;
@@ -26,8 +26,8 @@ import struct
 from collections.abc import Callable, Mapping
 from typing import Any
 
-from ..errors import PlantError, PlantInputError
-from .interface import HOOKS, Plant, PlantSpec, StepResult
+from ..errors import PlantError, PlantInputError, did_you_mean
+from .interface import Plant, PlantSpec, StepResult
 
 __all__ = [
     "ConformanceFailure",
@@ -86,15 +86,9 @@ def check_spec(spec: Any) -> str:
 
 
 def check_hooks(spec: PlantSpec) -> str:
-    """Every hook of the spec a callable and every model a class, importing those it names: a
-    misspelt name fails here, not when a run ends."""
-    for attr in HOOKS:
-        try:
-            hook = spec.resolve(attr)
-        except (ImportError, AttributeError) as exc:
-            _fail(f"spec.{attr} {getattr(spec, attr)!r} cannot be imported: {type(exc).__name__}: {exc}")
-        if hook is not None and not callable(hook):
-            _fail(f"spec.{attr} is not callable")
+    """Every model a class (a model the spec imports when asked for is imported here) and every
+    default a name the plant's ``config_names`` lists: a mistake fails here, not when a run ends.
+    (That each hook is callable the spec itself checks when it is built.)"""
     for kind in ("machine", "site"):
         try:
             model = spec.model(kind)
@@ -102,6 +96,22 @@ def check_hooks(spec: PlantSpec) -> str:
             _fail(f"spec's {kind} model cannot be imported: {type(exc).__name__}: {exc}")
         if model is not None and not isinstance(model, type):
             _fail(f"spec's {kind} model is not a class")
+        try:
+            default = spec.default(kind)
+        except (ImportError, AttributeError) as exc:
+            _fail(f"spec's default {kind} cannot be imported: {type(exc).__name__}: {exc}")
+        if default is None:
+            continue
+        if not isinstance(default, str) or not default:
+            _fail(f"spec's default {kind} is {default!r}, not a name")
+        if spec.config_names is not None:
+            try:
+                names = list(spec.config_names(kind))
+            except (ImportError, AttributeError) as exc:
+                _fail(f"spec.config_names cannot be imported: {type(exc).__name__}: {exc}")
+            if default not in names:
+                _fail(f"spec's default {kind} {default!r} is not one of its built-in {kind}s "
+                      f"({', '.join(names) or 'none'}){did_you_mean(default, names)}")
     return "hooks and models resolve"
 
 

@@ -54,7 +54,7 @@ __all__ = [
 
 Status = Literal["ok", "terminated", "failed"]
 TOL = 1e-9
-#: The spec's hooks: each a callable, or the ``"module:attr"`` name of one (imported when used).
+#: The spec's hooks: each a Python callable (or None).
 HOOKS = ("kpis", "figures", "config_loader", "compare_figures", "task", "config_names")
 
 
@@ -125,71 +125,78 @@ class PlantSpec:
     signals: tuple[Signal, ...]
     inputs: tuple[Input, ...]
     max_step: float
-    # The machine and site parameter models (pydantic classes, extra="forbid"), or their
-    # "module:attribute" names so that reading a spec (``ruledsl check``) does not import pydantic;
-    # ``spec.model("machine")`` gives the class either way.
-    machine_model: type | str | None = None
-    site_model: type | str | None = None
+    # The machine and site parameter models (pydantic classes, extra="forbid"), each the class or a
+    # function of no arguments that imports and returns it (so reading a spec, ``ruledsl check``,
+    # need not import pydantic); ``spec.model("machine")`` gives the class either way.
+    machine_model: type | Callable[[], type] | None = None
+    site_model: type | Callable[[], type] | None = None
     doc: str = ""
-    # A callable (or its "module:attribute" name) ``(timeseries DataFrame, spec, context) -> dict`` that turns a
-    # run's time series into KPIs, and of one that draws the plant's figures.  Resolved lazily by
-    # the runner, so the interface stays free of any domain knowledge.  The runner averages each
+    # The hooks (:data:`HOOKS`) are Python callables: a plant whose hook lives in a heavy module
+    # passes a small function that imports it when called.  ``kpis(timeseries rows of one cycle, *,
+    # machine, site, rate) -> dict`` turns a cycle's rows into KPIs; ``figures(df, summary, out_dir,
+    # *, machine, site) -> list[Path]`` draws the plant's figures.  The runner averages each
     # numeric KPI over the completed cycles except those the function lists in its attributes
     # ``not_averaged`` (instants: no run-level value) and ``per_run`` (settings of the run, the same
     # in every cycle: the value as it is).
-    kpis: Callable | str | None = None
-    figures: Callable | str | None = None
-    # "module:attribute" of ``load_config(kind, ref, overrides) -> pydantic model`` where kind is
-    # "machine" or "site", ref a built-in name, a file path or None (the default), and overrides a
-    # mapping "dotted.path" -> value text (from --set).  Raises ConfigError naming file and field;
-    # SettingError (the CLI exits 2) when the mistake is only in the overrides or in a built-in name.
-    config_loader: Callable | str | None = None
-    # "module:attr" of ``draw_comparison(dfs, summaries, out_dir, *, machines) -> list[Path]``: the
-    # plant's figures comparing several runs (``ruledsl compare``); dfs and summaries are keyed by
-    # the variant's name, machines maps the same names to the machine models used.
-    compare_figures: Callable | str | None = None
-    # "module:attr" of ``make_task(spec, machine, site, **options) -> task``: what an episode of the
-    # plant is for, as a Gymnasium environment sees it (``ruledsl.interop.gym_env`` documents the
-    # task's methods: ``reset``, ``step``, ``rewards``, ``terminated``).
-    task: Callable | str | None = None
-    # "module:attr" of ``config_names(kind) -> list[str]``: the built-in machines (kind "machine")
-    # or sites ("site") that ``config_loader`` knows by name; ``ruledsl machines`` and
-    # ``ruledsl sites`` list them.
-    config_names: Callable | str | None = None
+    kpis: Callable | None = None
+    figures: Callable | None = None
+    # ``load_config(kind, ref, overrides) -> pydantic model`` where kind is "machine" or "site", ref
+    # a built-in name or a file path (the runner passes the spec's default when none is given), and
+    # overrides a mapping "dotted.path" -> value text (from --set).  Raises ConfigError naming file
+    # and field; SettingError (the CLI exits 2) when the mistake is only in the overrides or in a
+    # built-in name.
+    config_loader: Callable | None = None
+    # ``draw_comparison(dfs, summaries, out_dir, *, machines) -> list[Path]``: the plant's figures
+    # comparing several runs (``ruledsl compare``); dfs and summaries are keyed by the variant's
+    # name, machines maps the same names to the machine models used.
+    compare_figures: Callable | None = None
+    # ``make_task(spec, machine, site, **options) -> task`` (a class will do): what an episode of
+    # the plant is for, as a Gymnasium environment sees it (``ruledsl.interop.gym_env`` documents
+    # the task's methods: ``reset``, ``step``, ``rewards``, ``terminated``).
+    task: Callable | None = None
+    # ``config_names(kind) -> list[str]``: the built-in machines (kind "machine") or sites ("site")
+    # that ``config_loader`` knows by name; ``ruledsl machines`` and ``ruledsl sites`` list them.
+    config_names: Callable | None = None
     # The headline KPIs, in the order studies show them (see :class:`Kpi`), and a callable
     # ``(flat summary) -> {name: value}`` of KPIs derived from others (a ratio of two sums that a
     # comparison's mean summaries need again); a value the plant's summary already has wins.
     headline: tuple[Kpi, ...] = ()
     derived_kpis: Callable[[Mapping[str, Any]], Mapping[str, float]] | None = None
+    # The machine and site a run uses when none is named: a name ``config_loader`` knows (one of
+    # ``config_names(kind)``), or a function of no arguments returning it.  None: the loader's
+    # choice (a plant without a loader gets its models' defaults).
+    default_machine: str | Callable[[], str] | None = None
+    default_site: str | Callable[[], str] | None = None
 
     def __post_init__(self) -> None:
-        """A hook or model is None, a Python value or a well-formed ``"module:attr"``: a malformed
-        name fails here, when the spec is built (:func:`ruledsl.plant.conformance.check_hooks`
-        imports the named ones)."""
-        from ..refs import is_ref
-
-        for attr in (*HOOKS, "machine_model", "site_model"):
+        """Every hook None or callable, every model a class or a function, every default a name or
+        a function: a mistake fails here, when the spec is built (a misspelt hook is a NameError
+        where the plant names it)."""
+        for attr in (*HOOKS, "machine_model", "site_model", "derived_kpis", "default_machine", "default_site"):
             ref = getattr(self, attr)
-            if isinstance(ref, str) and not is_ref(ref):
-                raise ValueError(f"PlantSpec {self.name!r}: {attr} {ref!r} is not a 'module:attribute' name")
-            if attr in HOOKS and ref is not None and not isinstance(ref, str) and not callable(ref):
-                raise ValueError(f"PlantSpec {self.name!r}: {attr} must be callable or a 'module:attribute' name")
+            if ref is None or callable(ref) or (attr.startswith("default_") and isinstance(ref, str) and ref):
+                continue
+            what = "a non-empty name or a function" if attr.startswith("default_") else "callable"
+            hint = (" (pass the function itself; one in a heavy module may be a small function that imports "
+                    "it when called)") if isinstance(ref, str) else ""
+            raise ValueError(f"PlantSpec {self.name!r}: {attr} must be {what}, got {ref!r}{hint}")
 
     def model(self, kind: str) -> type | None:
-        """The machine (``kind="machine"``) or site parameter model class, imported if named."""
-        from ..refs import import_ref
-
+        """The machine (``kind="machine"``) or site parameter model class, imported if the spec
+        holds the function that imports it."""
         ref = {"machine": self.machine_model, "site": self.site_model}[kind]
-        return import_ref(ref) if isinstance(ref, str) else ref
+        return ref if ref is None or isinstance(ref, type) else ref()
 
     def resolve(self, attr: str):
-        """The callable of the hook ``attr`` (one of :data:`HOOKS`), imported if it is named."""
-        from ..refs import import_ref
+        """The callable of the hook ``attr`` (one of :data:`HOOKS`), or None."""
+        if attr not in HOOKS:
+            raise KeyError(attr)
+        return getattr(self, attr)
 
-        ref = getattr(self, attr)
-        if not ref:
-            return None
-        return import_ref(ref) if isinstance(ref, str) else ref
+    def default(self, kind: str) -> str | None:
+        """The name of the machine (``kind="machine"``) or site a run uses when none is named."""
+        ref = {"machine": self.default_machine, "site": self.default_site}[kind]
+        return ref() if callable(ref) else ref
 
     def signal(self, name: str) -> Signal:
         for s in self.signals:

@@ -54,13 +54,15 @@ def split_sets(sets: Mapping[str, Any], machine_model: Any, site_model: Any) -> 
 def load_configs(pspec: Any, machine_ref: str | None, site_ref: str | None, sets: Mapping[str, Any]):
     """(machine, site) through the plant's ``config_loader``, with the ``--set`` overrides applied.
 
-    A plant without a loader gets its models' defaults; refs or overrides are then an error.
+    A machine or site not named is the spec's default (``default_machine``, ``default_site``).  A
+    plant without a loader gets its models' defaults; refs or overrides are then an error.
     """
     machine_model, site_model = pspec.model("machine"), pspec.model("site")
     m_sets, s_sets = split_sets(sets, machine_model, site_model)
     load = pspec.resolve("config_loader") if pspec.config_loader else None
     if load is not None:
-        return load("machine", machine_ref, m_sets), load("site", site_ref, s_sets)
+        return (load("machine", machine_ref or pspec.default("machine"), m_sets),
+                load("site", site_ref or pspec.default("site"), s_sets))
     if machine_ref or site_ref or sets:
         raise SettingError(f"plant {pspec.name!r} has no config_loader (its spec names none), so --machine, --site and --set do not apply")
     machine = machine_model() if machine_model is not None else None

@@ -117,7 +117,7 @@ def test_a_plant_without_a_task_needs_a_reward_and_a_task_is_found_through_the_s
 
     import tests.toyplant as toy
 
-    spec = dataclasses.replace(toy.toy_spec(), task="tests.ruledsl.interop.test_interop_gym:PositionTask")
+    spec = dataclasses.replace(toy.toy_spec(), task=PositionTask)
     monkeypatch.setattr(toy, "toy_spec", lambda max_step=0.02: spec)
     env = PlantEnv(TOY, task_options={"goal": 0.01})
     assert isinstance(env.task, PositionTask) and env.task.goal == 0.01

@@ -187,22 +187,48 @@ def test_the_default_plant_comes_from_the_registry(monkeypatch):
         default_plant()
 
 
-def test_a_misspelt_hook_fails_when_the_spec_is_built_or_checked_not_when_a_run_ends():
-    """A malformed ``module:attr`` is refused by PlantSpec itself; a well-formed one that does not
-    import fails the conformance suite's hook check (the tests run it over every plant)."""
+def test_a_hook_that_is_not_callable_fails_when_the_spec_is_built_not_when_a_run_ends():
+    """Hooks are Python callables: a name (the old ``"module:attr"`` form) or any other value is
+    refused by PlantSpec itself, with the way to pass a hook that lives in a heavy module."""
+    import dataclasses
+
+    with pytest.raises(ValueError, match="kpis must be callable, got 'tests.toyplant:toy_kpis' "
+                                         r"\(pass the function itself; one in a heavy module may be a small function"):
+        dataclasses.replace(SPEC, kpis="tests.toyplant:toy_kpis")
+    with pytest.raises(ValueError, match="figures must be callable, got 3"):
+        dataclasses.replace(SPEC, figures=3)
+    with pytest.raises(ValueError, match="machine_model must be callable"):
+        dataclasses.replace(SPEC, machine_model="tests.toyplant:ToyMachine")
+    with pytest.raises(ValueError, match="default_site must be a non-empty name or a function, got ''"):
+        dataclasses.replace(SPEC, default_site="")
+    kpis = lambda df, spec, ctx: {}
+    assert dataclasses.replace(SPEC, kpis=kpis).resolve("kpis") is kpis
+
+
+def test_the_hook_check_imports_the_models_and_checks_the_defaults_against_the_built_ins():
+    """A model the spec imports when asked for is imported by the conformance suite's hook check
+    (the tests run it over every plant), and a default machine or site must be a built-in."""
     import dataclasses
 
     from ruledsl.plant.conformance import check_hooks
 
-    with pytest.raises(ValueError, match="kpis 'tests.toyplant.cycle_kpis' is not a 'module:attribute' name"):
-        dataclasses.replace(SPEC, kpis="tests.toyplant.cycle_kpis")
-    with pytest.raises(ValueError, match="figures must be callable"):
-        dataclasses.replace(SPEC, figures=3)
-    with pytest.raises(ConformanceFailure, match="spec.kpis 'tests.toyplant:no_such_kpis' cannot be imported"):
-        check_hooks(dataclasses.replace(SPEC, kpis="tests.toyplant:no_such_kpis"))
-    kpis = lambda df, spec, ctx: {}
-    assert dataclasses.replace(SPEC, kpis=kpis).resolve("kpis") is kpis
-    assert check_hooks(dataclasses.replace(SPEC, kpis=kpis)) == "hooks and models resolve"
+    def broken_model():
+        from tests.toyplant import NoSuchMachine  # noqa: F401 - the misspelt import under test
+
+    with pytest.raises(ConformanceFailure, match="spec's machine model cannot be imported: ImportError"):
+        check_hooks(dataclasses.replace(SPEC, machine_model=broken_model))
+    with pytest.raises(ConformanceFailure, match="spec's site model is not a class"):
+        check_hooks(dataclasses.replace(SPEC, site_model=lambda: 3))
+    names = lambda kind: {"machine": ["small", "big"], "site": ["yard"]}[kind]
+    spec = dataclasses.replace(SPEC, config_names=names, default_machine="smal", default_site=lambda: "yard")
+    with pytest.raises(ConformanceFailure, match=r"default machine 'smal' is not one of its built-in machines "
+                                                 r"\(small, big\) \(did you mean 'small'\?\)"):
+        check_hooks(spec)
+    assert check_hooks(dataclasses.replace(spec, default_machine="small")) == "hooks and models resolve"
+    from tests.toyplant import ToyMachine
+
+    assert dataclasses.replace(spec, machine_model=lambda: ToyMachine).model("machine") is ToyMachine
+    assert dataclasses.replace(spec, machine_model=ToyMachine).model("machine") is ToyMachine
 
 
 def test_plant_base_gives_the_guards_and_an_exact_clock():

@@ -7,7 +7,6 @@ Hand numbers: the fake operator spends 1.0 s in 'go' and 0.5 s in 'back', so at 
 from __future__ import annotations
 
 import dataclasses
-import functools
 import json
 import math
 import os
@@ -254,7 +253,10 @@ def test_operability_in_summary_matches_hand_numbers(tmp_path):
 def test_figure_failure_keeps_data(tmp_path):
     plant = ToyPlant()
     # the runner builds the machine from the spec's model (the toy has no config loader)
-    plant.spec = dataclasses.replace(plant.spec, machine_model=functools.partial(ToyMachine, figure_fails=True))
+    class FailingFigureMachine(ToyMachine):
+        figure_fails: bool = True
+
+    plant.spec = dataclasses.replace(plant.spec, machine_model=FailingFigureMachine)
     s = run(RunSpec(ruleset="toy.rules", out=tmp_path), plant=plant, compiled=FakeRuleset())
     assert s["completed"] is True
     assert s["figure_error"] == "ValueError: toy figure failed on purpose"
