@@ -375,3 +375,18 @@ def test_toy_plant_honours_the_plant_interface():
 
     done = check_plant(ToyPlant)
     assert any("bitwise determinism" in d for d in done)
+
+
+def test_a_machine_or_site_not_named_is_the_specs_default():
+    """The runner hands the config loader the spec's default_machine / default_site (a name or a
+    function returning it) when none is named; a named one wins; no default leaves it to the loader."""
+    from ruledsl.run.setup import load_configs
+    from tests.studies_toy import SPEC
+
+    spec = dataclasses.replace(SPEC, default_machine="toy-heavy", default_site=lambda: "long-track")
+    machine, site = load_configs(spec, None, None, {})
+    assert (machine.name, machine.mass_kg, site.name, site.goal_m) == ("toy-heavy", 2000.0, "long-track", 20.0)
+    machine, site = load_configs(spec, "toy", "track", {"mass_kg": "3"})
+    assert (machine.name, machine.mass_kg, site.name, site.goal_m) == ("toy", 3.0, "track", 5.0)
+    machine, _ = load_configs(SPEC, None, None, {})
+    assert machine == SPEC.model("machine")()  # the toy loader's own default for None
