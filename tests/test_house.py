@@ -2,7 +2,9 @@
 
 * no import cycle between modules of ``ruledsl`` and ``plants`` (imports inside functions count;
   imports under ``if TYPE_CHECKING:`` do not);
-* ``ruledsl`` imports nothing of ``plants``; no private name (``_x``) is imported from another module;
+* ``ruledsl`` imports nothing of ``plants``; ``plants`` take from ``ruledsl`` only the plant
+  interface, the errors, the file helpers and the generic figure helpers (:data:`PLANT_MAY_IMPORT`);
+  no private name (``_x``) is imported from another module;
 * no module over 600 lines, no folder with more than 10 modules side by side;
 * no wheel-loader word in the framework's code (names and strings; comments and docstrings may):
   the headline KPIs come from the plant's spec, the default plant from the registry.
@@ -117,6 +119,19 @@ def framework_imports_of_plants(edges) -> list[str]:
     return sorted({f"{a} -> {b}" for a, b, _ in edges if a.split(".")[0] == "ruledsl" and b.split(".")[0] == "plants"})
 
 
+#: What the plants may take from the framework: the plant interface (the package ``ruledsl.plant``),
+#: the errors, the file helpers and the generic figure helpers.
+PLANT_MAY_IMPORT = ("ruledsl.plant", "ruledsl.errors", "ruledsl.files", "ruledsl.report.figures")
+
+
+def plants_imports_beyond_the_interface(edges) -> list[str]:
+    def allowed(b: str) -> bool:
+        return any(b == m or b.startswith(m + ".") for m in PLANT_MAY_IMPORT)
+
+    return sorted({f"{a} -> {b}" for a, b, _ in edges
+                   if a.split(".")[0] == "plants" and b.split(".")[0] == "ruledsl" and not allowed(b)})
+
+
 def long_modules(mods) -> list[str]:
     counts = {n: len(p.read_text(encoding="utf-8").splitlines()) for n, p in mods.items()}
     return sorted(f"{n}: {c}" for n, c in counts.items() if c > MAX_LINES)
@@ -164,6 +179,10 @@ def test_the_framework_imports_nothing_of_the_plants():
     assert framework_imports_of_plants(EDGES) == []
 
 
+def test_the_plants_take_from_ruledsl_only_the_interface_errors_files_and_figure_helpers():
+    assert plants_imports_beyond_the_interface(EDGES) == []
+
+
 def test_no_private_name_is_imported_from_another_module():
     assert private_imports(EDGES) == []
 
@@ -182,12 +201,18 @@ def test_the_measures_see_what_they_should():
     edges = [("a", "b", ""), ("b", "c", ""), ("c", "a", ""), ("c", "d", "_x"), ("d", "e", "")]
     assert cycles(edges) == [["a", "b", "c"]]
     assert private_imports(edges) == ["c <- d._x"]
+    into = [("plants.a", "ruledsl.plant.interface", ""), ("plants.b", "ruledsl.report.figures", ""),
+            ("plants.c", "ruledsl.interop.fmu_plant", ""), ("plants.d", "ruledsl.report", "operability"),
+            ("plants.e", "ruledsl.planting", "")]
+    assert plants_imports_beyond_the_interface(into) == ["plants.c -> ruledsl.interop.fmu_plant",
+                                                         "plants.d -> ruledsl.report", "plants.e -> ruledsl.planting"]
     assert WORDS.search("payload_kg") and WORDS.search('"Lumped"') and WORDS.search("a config loader")
     assert not WORDS.search("compiled config_loader")  # a name that ends in loader is not the machine
 
 
 if __name__ == "__main__":
     for title, found in [("import cycles", cycles(EDGES)), ("ruledsl -> plants", framework_imports_of_plants(EDGES)),
+                         ("plants -> ruledsl beyond the interface", plants_imports_beyond_the_interface(EDGES)),
                          ("private names imported", private_imports(EDGES)), ("modules over 600 lines", long_modules(MODS)),
                          ("folders over 10 modules", crowded_folders(MODS)), ("wheel-loader words in ruledsl", domain_words(MODS))]:
         print(f"{title}: {len(found)}")

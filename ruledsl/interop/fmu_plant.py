@@ -23,6 +23,8 @@ file, the variable and a close match.
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 import os
 import shutil
@@ -36,12 +38,12 @@ from xml.etree import ElementTree
 
 from ..errors import PlantError, PlantInputError, UsageError
 from ..plant.base import PlantBase
-from ..plant.interface import PlantSpec, StepResult
+from ..plant.interface import PlantSpec, StepResult, default_plant, load_plant
 from .fmu_bind import Binding, bind
 from .fmu_common import require
 from .fmu_map import FmuMap, load_map
 
-__all__ = ["FmuPlant", "read_description"]
+__all__ = ["ContractFmuPlant", "FmuPlant", "fmu_contract", "read_description"]
 
 _STATUS = {1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
 
@@ -275,3 +277,57 @@ class FmuPlant(PlantBase):
 
     def _fail(self, reason: str) -> StepResult:
         return self.failed_result(reason)
+
+
+# ----------------------------------------------------------------------------------------------
+# The plant "fmu": an FMU under the contract of a registered plant
+
+
+def fmu_contract(plant: str | None = None) -> PlantSpec:
+    """The contract of the plant ``fmu``: the spec of the registered plant ``plant`` (None: the
+    default plant), its signals, inputs, hooks and headline KPIs, renamed ``fmu``.
+
+    Its ``max_step`` (1 s) is what ``ruledsl check`` reads before any FMU is opened; the spec bound
+    to an FMU takes the FMU's own default step instead (or the map file's ``max_step``).
+    """
+    return _contract(default_plant() if plant is None else plant)
+
+
+@functools.cache
+def _contract(plant: str) -> PlantSpec:
+    if plant == "fmu":
+        raise UsageError("the plant 'fmu' takes the contract of another plant, not its own")
+    spec = getattr(load_plant(plant), "spec", None)
+    if not isinstance(spec, PlantSpec):
+        raise PlantError(f"plant {plant!r} has no spec before it is built, so it cannot be the contract of an FMU")
+    doc = (f"any FMI 2.0 co-simulation FMU (--fmu FILE) under the signals and inputs of the plant {plant!r}, "
+           f"matched by name or map file; the FMU's own default step size bounds the sub-steps")
+    return dataclasses.replace(spec, name="fmu", max_step=1.0, doc=doc)
+
+
+class _ContractSpec:
+    """The class attribute ``spec`` of :class:`ContractFmuPlant`: the default contract, looked up
+    when first read (an instance's own ``spec``, bound to its FMU, hides it)."""
+
+    def __get__(self, instance: Any, owner: type) -> PlantSpec:
+        return fmu_contract()
+
+
+class ContractFmuPlant(FmuPlant):
+    """The plant ``fmu`` (entry-point group ``ruledsl.plants``): the FMU file ``fmu`` (``--fmu``),
+    an optional map file ``map`` (``--fmu-map``), under the contract of the registered plant
+    ``contract`` (None: the default plant, see :func:`fmu_contract`).
+
+    Every input of the contract and every sensed signal must be in the FMU: they are what a ruleset
+    drives and reads; telemetry is optional (a KPI whose telemetry is missing is reported as None).
+    The class's ``spec`` is the default contract (what ``ruledsl check``, ``plants`` and
+    ``signals`` read before any FMU is opened); each instance's ``spec`` is the one bound to its FMU.
+    """
+
+    spec = _ContractSpec()
+
+    def __init__(self, fmu: str | os.PathLike | None = None, map: str | os.PathLike | FmuMap | None = None, *,
+                 contract: str | None = None, instance_name: str = "plant") -> None:
+        spec = fmu_contract(contract)
+        super().__init__(fmu, map, contract=spec, required=[s.name for s in spec.sensed], name="fmu",
+                         instance_name=instance_name)

@@ -3,7 +3,7 @@ in the same run) and of the operator FMU (against the compiled operator).
 
 1. *plant*: one cycle of ``rulesets/short_loading_cycle.rules`` on the native lumped plant is
    recorded (the inputs of every 20 ms step, through ``ruledsl.run.run``); the same inputs are then
-   replayed, in turns, into ``LumpedPlant`` and into ``FmuLoaderPlant`` (the plant ``fmu``) over
+   replayed, in turns, into ``LumpedPlant`` and into ``ContractFmuPlant`` (the plant ``fmu``) over
    the lumped plant exported with ``export_plant("lumped", ...)``, ``--repeat`` times.  Per step:
    the block's CPU time (``time.process_time``, the process's own work, which other jobs on the
    machine change least) and wall time over the steps; medians over the repeats; the ratio FMU /
@@ -34,9 +34,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
-from plants.fmu import FmuLoaderPlant
 from plants.lumped import LumpedPlant
 from ruledsl.interop.export import export_operator, export_plant
+from ruledsl.interop.fmu_plant import ContractFmuPlant
 from ruledsl.plant.control import ControlStep
 from ruledsl.run.loop import RunSpec, run
 
@@ -154,7 +154,7 @@ def main() -> int:
     inputs, observations = rec.inputs, rec.observations[:-1]
     print(f"recorded {len(inputs)} steps of one cycle ({summary['cycle_time_s']} s); FMU export {export_s:.2f} s")
 
-    native, fmu = LumpedPlant(), FmuLoaderPlant(plant_fmu)
+    native, fmu = LumpedPlant(), ContractFmuPlant(plant_fmu)
     rows: dict[str, list] = {"native": [], "fmu": []}
     for _ in range(args.repeat):
         a, b = replay_plant(native, inputs), replay_plant(fmu, inputs)

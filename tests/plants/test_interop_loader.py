@@ -30,9 +30,9 @@ from gymnasium.utils.env_checker import check_env
 
 import ruledsl.gym
 from plants.contract import GEARS
-from plants.fmu import FmuLoaderPlant
 from plants.gym import PHASES
 from ruledsl.cli.main import main
+from ruledsl.interop.fmu_plant import ContractFmuPlant
 from ruledsl.plant.conformance import check_plant
 from ruledsl.run.loop import RunSpec, run
 from tests.interop_util import rewrite_description
@@ -72,7 +72,7 @@ def test_exported_fmus_validate(loader):
 
 
 def test_the_lumped_fmu_passes_the_conformance_suite(loader):
-    check_plant(lambda: FmuLoaderPlant(loader["fmu"]), steps=30)
+    check_plant(lambda: ContractFmuPlant(loader["fmu"]), steps=30)
 
 
 def test_operator_fmu_gives_the_recorded_commands(loader, tmp_path):

@@ -388,3 +388,26 @@ def test_an_error_status_from_do_step_fails_the_episode_with_the_fmus_message(fm
         plant.step({"throttle": 0.0, "brake": 0.0, "lever": 0.0, "gear": "N"}, 0.02)
     assert plant.reset(None, None).status == "ok"  # fmi2Reset after Error
     plant.close()
+
+
+def test_the_plant_fmu_takes_its_contract_from_a_registered_plant(fmus):
+    """The plant ``fmu`` is the framework's: its class-level spec is the default plant's renamed,
+    and ``contract=`` names another registered (or module:attr) plant whose FMU it runs."""
+    from ruledsl.errors import UsageError
+    from ruledsl.interop.fmu_plant import ContractFmuPlant, fmu_contract
+    from ruledsl.plant.interface import default_plant, load_plant
+
+    base = load_plant(default_plant()).spec
+    spec = load_plant("fmu").spec
+    assert load_plant("fmu") is ContractFmuPlant and spec == fmu_contract()
+    assert (spec.name, spec.max_step) == ("fmu", 1.0)
+    assert spec.signals == base.signals and spec.inputs == base.inputs and spec.kpis is base.kpis
+    metric = "tests.interop_util:MetricToyPlant"
+    plant = ContractFmuPlant(fmus["metric"], contract=metric)
+    assert [s.name for s in plant.spec.signals] == [s.name for s in load_plant(metric).spec.signals]
+    assert plant.spec.name == "fmu" and plant.spec.max_step == 0.02  # the FMU's own default step
+    check_plant(lambda: ContractFmuPlant(fmus["metric"], contract=metric), steps=20)
+    with pytest.raises(UsageError, match="takes the contract of another plant"):
+        fmu_contract("fmu")
+    with pytest.raises(PlantError, match="'tests.toyplant:ToyPlant' has no spec before it is built"):
+        fmu_contract("tests.toyplant:ToyPlant")

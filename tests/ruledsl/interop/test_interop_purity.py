@@ -1,8 +1,8 @@
 """The one-way dependency for the interop code: the framework knows nothing of wheel loaders.
 
 The framework's interop modules may not import ``plants`` and may not name the domain in code,
-strings or docstrings (comments may); the wheel-loader specifics live in ``plants/fmu.py`` and
-``plants/gym.py``.  Checked on the tokens of the source, so a word in a comment does not count.
+strings or docstrings (comments may); the wheel-loader specifics live in ``plants/contract.py``
+(the contract the plant ``fmu`` takes from the default plant) and ``plants/gym.py``.  Checked on the tokens of the source, so a word in a comment does not count.
 """
 
 from __future__ import annotations
