@@ -11,17 +11,25 @@ unit as written for messages and ``Num.dim`` its dimension (see ``ruledsl.lang.u
 
 from __future__ import annotations
 
+import operator
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any, ClassVar
 
 from ..errors import Span
 
 __all__ = [
+    "ARITH",
     "ARITH_OPS",
     "ASSIGN_OPS",
     "BUILTINS",
     "CALLS",
+    "COMPARE",
     "COMPARE_OPS",
+    "EXPR_NODES",
     "LOGIC_OPS",
+    "PURE",
+    "PURE_CALLS",
     "Assign",
     "Binary",
     "Bool",
@@ -30,6 +38,7 @@ __all__ = [
     "CheckedRuleset",
     "Example",
     "Expr",
+    "ExprVisitor",
     "GearLit",
     "Latch",
     "Let",
@@ -63,6 +72,21 @@ CALLS = ("abs", "min", "max", "clamp", "integral", "held", "rate", "lag", "delay
 LATER_CALLS = ("rate", "lag", "delayed")
 # The stateful calls (each gets its own state slot).
 STATEFUL_CALLS = ("integral", "held", "rate", "lag", "delayed")
+# The pure calls: known before the run when their arguments are (folded, evaluated in examples).
+PURE_CALLS = ("abs", "min", "max", "clamp")
+#: The value of a pure call from its argument values (a list), for every evaluator of numbers.
+PURE: dict[str, Callable[[Sequence[Any]], Any]] = {
+    "abs": lambda v: abs(v[0]),
+    "min": min,
+    "max": max,
+    "clamp": lambda v: min(max(v[0], v[1]), v[2]),
+}
+#: The value of ``a op b`` for the arithmetic operators but ``/`` (each evaluator says what a
+#: division by zero gives) and for the comparisons.
+ARITH: dict[str, Callable[[Any, Any], Any]] = {"+": operator.add, "-": operator.sub, "*": operator.mul}
+COMPARE: dict[str, Callable[[Any, Any], Any]] = {
+    "<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge, "==": operator.eq, "!=": operator.ne,
+}
 
 
 # ---------------------------------------------------------------------------- expressions
@@ -144,6 +168,29 @@ class Latch:
 
 
 Expr = Num | Bool | Name | GearLit | Unary | Binary | Call | Step | Latch
+EXPR_NODES = (Num, Bool, Name, GearLit, Unary, Binary, Call, Step, Latch)
+
+
+class ExprVisitor:
+    """The one dispatch over expression nodes, for every walker of expressions (the checker's
+    typer, the code generator, the examples' evaluator): ``visit(e)`` calls the subclass's
+    ``visit_<Node>(e)`` (``visit_Num``, ``visit_Binary``, ...), or ``other(e)`` for a node it has
+    no method for.  Each method decides how to walk the node's parts (in which order, in which
+    context, whether at all), so a walker's messages, generated code and results are its own.
+    """
+
+    _table: ClassVar[dict[type, Callable[[Any, Any], Any]]] = {}
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        cls._table = {n: getattr(cls, f"visit_{n.__name__}") for n in EXPR_NODES if hasattr(cls, f"visit_{n.__name__}")}
+
+    def visit(self, e: Any) -> Any:
+        method = self._table.get(type(e))
+        return self.other(e) if method is None else method(self, e)
+
+    def other(self, e: Any) -> Any:
+        raise TypeError(f"{type(self).__name__} cannot walk {type(e).__name__}")
 
 
 # ---------------------------------------------------------------------------- statements

@@ -91,12 +91,13 @@ def is_static(e: ast.Expr, kinds: dict[str, str]) -> bool:
     if isinstance(e, ast.Binary):
         return e.op in ast.ARITH_OPS and is_static(e.left, kinds) and is_static(e.right, kinds)
     if isinstance(e, ast.Call):
-        return e.func in ("abs", "min", "max", "clamp") and all(is_static(a, kinds) for a in e.args)
+        return e.func in ast.PURE_CALLS and all(is_static(a, kinds) for a in e.args)
     return False
 
 
-class Emitter:
-    """Compiles expressions of one generated function into source text.
+class Emitter(ast.ExprVisitor):
+    """Compiles expressions of one generated function into source text (an algebra of
+    :class:`~ruledsl.lang.ast.ExprVisitor`).
 
     ``lines`` receives hoisted statements (at the function's top indentation); ``expr`` returns
     the text of an expression.  ``used`` collects the ``(kind, name)`` of every signal, param and
@@ -156,32 +157,32 @@ class Emitter:
 
     # ----------------------------------------------------------------- expressions
     def expr(self, e: ast.Expr) -> str:
-        if isinstance(e, ast.Num):
-            return num(e.value)
-        if isinstance(e, ast.Bool):
-            return "True" if e.value else "False"
-        if isinstance(e, ast.Name):
-            return self.name(e.name, e.span)
-        if isinstance(e, ast.GearLit):
-            raise CheckError("a gear name is only a value of the gear channel", e.span)
-        if isinstance(e, ast.Unary):
-            a = self.expr(e.operand)
-            if e.op == "-":
-                return f"(-{a})"
-            if e.op == "not":
-                return f"_lnot({a})" if self.np else f"(not {a})"
-            raise CheckError(f"unknown operator {e.op!r}", e.span)
-        if isinstance(e, ast.Binary):
-            return self.binary(e)
-        if isinstance(e, ast.Call):
-            return self.call(e)
-        if isinstance(e, ast.Step):
-            return self.step(e)
-        if isinstance(e, ast.Latch):
-            return self.latch(e)
+        return self.visit(e)
+
+    def visit_Num(self, e: ast.Num) -> str:
+        return num(e.value)
+
+    def visit_Bool(self, e: ast.Bool) -> str:
+        return "True" if e.value else "False"
+
+    def visit_Name(self, e: ast.Name) -> str:
+        return self.name(e.name, e.span)
+
+    def visit_GearLit(self, e: ast.GearLit) -> str:
+        raise CheckError("a gear name is only a value of the gear channel", e.span)
+
+    def visit_Unary(self, e: ast.Unary) -> str:
+        a = self.expr(e.operand)
+        if e.op == "-":
+            return f"(-{a})"
+        if e.op == "not":
+            return f"_lnot({a})" if self.np else f"(not {a})"
+        raise CheckError(f"unknown operator {e.op!r}", e.span)
+
+    def other(self, e) -> str:
         raise CheckError(f"cannot compile {type(e).__name__}", getattr(e, "span", None))
 
-    def binary(self, e: ast.Binary) -> str:
+    def visit_Binary(self, e: ast.Binary) -> str:
         a = self.expr(e.left)
         b = self.expr(e.right)
         op = e.op
@@ -197,7 +198,7 @@ class Emitter:
             return f"({a} {op} {b})"
         raise CheckError(f"unknown operator {op!r}", e.span)
 
-    def call(self, e: ast.Call) -> str:
+    def visit_Call(self, e: ast.Call) -> str:
         f = e.func
         if f == "integral":
             return self.integral(e)
@@ -226,7 +227,7 @@ class Emitter:
         raise CheckError(f"unknown function {f!r}", e.span)
 
     # ----------------------------------------------------------------- hoisted nodes
-    def step(self, e: ast.Step) -> str:
+    def visit_Step(self, e: ast.Step) -> str:
         """Inline STEP/STEP5 with exactly the float operations of :mod:`ruledsl.lang.blends`."""
         x, x0, h0, x1, h1 = (self.expr(a) for a in (e.x, e.x0, e.h0, e.x1, e.h1))
         tx, ta, tw, td, tv = (self.tmp(s) for s in ("x", "a", "w", "d", "b"))
@@ -260,7 +261,7 @@ class Emitter:
             self.emit(f"else: {tv} = {h0} + ({h1} - {h0}) * {poly}")
         return tv
 
-    def latch(self, e: ast.Latch) -> str:
+    def visit_Latch(self, e: ast.Latch) -> str:
         s = self.expr(e.set)
         r = self.expr(e.reset)
         i = self.slots.get(e, "latch", 0.0)

@@ -97,50 +97,61 @@ def evaluate(
 # ---------------------------------------------------------------------------- expressions
 def eval_expr(e: ast.Expr, env: Mapping[str, object], words: frozenset = frozenset()) -> object:
     """Value of a pure expression over ``env``; names in ``words`` (phases, gears) are strings."""
-    if isinstance(e, ast.Num):
+    return _Evaluator(env, words).visit(e)
+
+
+class _Evaluator(ast.ExprVisitor):
+    """The values of pure expressions (an algebra of :class:`~ruledsl.lang.ast.ExprVisitor`)."""
+
+    def __init__(self, env: Mapping[str, object], words: frozenset) -> None:
+        self.env = env
+        self.words = words
+
+    def visit_Num(self, e: ast.Num) -> object:
         return float(e.value)
-    if isinstance(e, ast.Bool):
+
+    def visit_Bool(self, e: ast.Bool) -> object:
         return bool(e.value)
-    if isinstance(e, (ast.Name, ast.GearLit)):
-        if e.name in env:
-            return env[e.name]
-        if e.name in words or isinstance(e, ast.GearLit):
+
+    def visit_Name(self, e: ast.Name | ast.GearLit) -> object:
+        if e.name in self.env:
+            return self.env[e.name]
+        if e.name in self.words or isinstance(e, ast.GearLit):
             return e.name
-        raise CheckError(f"unknown name {e.name!r} in an example{_hint(e.name, list(env))}", e.span)
-    if isinstance(e, ast.Unary):
-        v = eval_expr(e.operand, env, words)
+        raise CheckError(f"unknown name {e.name!r} in an example{_hint(e.name, list(self.env))}", e.span)
+
+    visit_GearLit = visit_Name
+
+    def visit_Unary(self, e: ast.Unary) -> object:
+        v = self.visit(e.operand)
         return (not v) if e.op == "not" else -v
-    if isinstance(e, ast.Binary):
-        a = eval_expr(e.left, env, words)
+
+    def visit_Binary(self, e: ast.Binary) -> object:
+        a = self.visit(e.left)
         if e.op == "and":
-            return bool(a) and bool(eval_expr(e.right, env, words))
+            return bool(a) and bool(self.visit(e.right))
         if e.op == "or":
-            return bool(a) or bool(eval_expr(e.right, env, words))
-        b = eval_expr(e.right, env, words)
+            return bool(a) or bool(self.visit(e.right))
+        b = self.visit(e.right)
         if isinstance(a, str) or isinstance(b, str):
             if e.op not in ("==", "!="):
                 raise CheckError(f"'{e.op}' cannot compare names", e.span)
             return (a == b) == (e.op == "==")
-        ops = {
-            "+": lambda: a + b, "-": lambda: a - b, "*": lambda: a * b,
-            "/": lambda: a / b if b != 0 else float("nan"),
-            "<": lambda: a < b, "<=": lambda: a <= b, ">": lambda: a > b, ">=": lambda: a >= b,
-            "==": lambda: a == b, "!=": lambda: a != b,
-        }
-        return ops[e.op]()
-    if isinstance(e, ast.Call) and e.func in ("abs", "min", "max", "clamp"):
-        args = [eval_expr(a, env, words) for a in e.args]
-        if e.func == "abs":
-            return abs(args[0])
-        if e.func == "min":
-            return min(args)
-        if e.func == "max":
-            return max(args)
-        return min(max(args[0], args[1]), args[2])
-    if isinstance(e, ast.Step):
-        x, x0, h0, x1, h1 = (float(eval_expr(a, env, words)) for a in (e.x, e.x0, e.h0, e.x1, e.h1))
+        if e.op == "/":
+            return a / b if b != 0 else float("nan")
+        return (ast.ARITH.get(e.op) or ast.COMPARE[e.op])(a, b)
+
+    def visit_Call(self, e: ast.Call) -> object:
+        if e.func not in ast.PURE_CALLS:
+            return self.other(e)
+        return ast.PURE[e.func]([self.visit(a) for a in e.args])
+
+    def visit_Step(self, e: ast.Step) -> object:
+        x, x0, h0, x1, h1 = (float(self.visit(a)) for a in (e.x, e.x0, e.h0, e.x1, e.h1))
         return (blends.step5 if e.kind == "step5" else blends.step)(x, x0, h0, x1, h1)
-    raise CheckError("an example may only use pure expressions (no latch, held or integral)", getattr(e, "span", None))
+
+    def other(self, e) -> object:
+        raise CheckError("an example may only use pure expressions (no latch, held or integral)", getattr(e, "span", None))
 
 
 def _text(e: ast.Expr) -> str:

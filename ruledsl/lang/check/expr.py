@@ -85,27 +85,21 @@ def const_value(expr, params: dict, lets: dict | None = None, _seen: frozenset =
         if a is None or b is None:
             return None
         try:
-            v = {"+": a + b, "-": a - b, "*": a * b}.get(expr.op) if expr.op != "/" else a / b
+            v = ast.ARITH[expr.op](a, b) if expr.op != "/" else a / b
         except ZeroDivisionError:
             return None
-        return v if v is not None and math.isfinite(v) else None
-    if isinstance(expr, ast.Call) and expr.func in ("abs", "min", "max", "clamp"):
+        return v if math.isfinite(v) else None
+    if isinstance(expr, ast.Call) and expr.func in ast.PURE_CALLS:
         vals = [const_value(a, params, lets, _seen) for a in expr.args]
         if not vals or any(v is None for v in vals):
             return None
-        if expr.func == "abs" and len(vals) == 1:
-            return abs(vals[0])
-        if expr.func == "min":
-            return min(vals)
-        if expr.func == "max":
-            return max(vals)
-        if expr.func == "clamp" and len(vals) == 3:
-            return min(max(vals[0], vals[1]), vals[2])
+        if len(vals) == {"abs": 1, "clamp": 3}.get(expr.func, len(vals)):
+            return ast.PURE[expr.func](vals)
     return None
 
 
-class ExprTyper:
-    """Types expressions in one scope.
+class ExprTyper(ast.ExprVisitor):
+    """Types expressions in one scope (an algebra of :class:`~ruledsl.lang.ast.ExprVisitor`).
 
     ``lookup(name) -> (Ty | None, kind)`` resolves a name (kind: "signal", "param", "value",
     "builtin", "channel", "phase-ref", ... or None if unknown); ``unknown(name, span)`` reports an
@@ -186,32 +180,35 @@ class ExprTyper:
 
     # ---- inference
     def infer(self, e) -> Ty:
-        if isinstance(e, ast.Num):
-            if e.dim is None:
-                return self._unknown_unit(e)
-            return Ty("num", ANY if e.unit is None else e.dim)
-        if isinstance(e, ast.Bool):
-            return BOOL
-        if isinstance(e, ast.GearLit):
-            return Ty("gear", None)
-        if isinstance(e, ast.Name):
-            t = self.lookup(e.name, e.span)
-            return ERROR if t is None else t
-        if isinstance(e, ast.Unary):
-            if e.op == "not":
-                t = self.condition(e.operand, "the operand of 'not'")
-                return BOOL if not t.bad else ERROR
-            return self.number(e.operand, "the operand of '-'")
-        if isinstance(e, ast.Binary):
-            return self._binary(e)
-        if isinstance(e, ast.Step):
-            return self._step(e)
-        if isinstance(e, ast.Latch):
-            a = self.condition(e.set, "the condition of latch")
-            b = self.condition(e.reset, "the reset ('until:') of latch")
-            return ERROR if a.bad or b.bad else BOOL
-        if isinstance(e, ast.Call):
-            return self._call(e)
+        return self.visit(e)
+
+    def visit_Num(self, e: ast.Num) -> Ty:
+        if e.dim is None:
+            return self._unknown_unit(e)
+        return Ty("num", ANY if e.unit is None else e.dim)
+
+    def visit_Bool(self, e: ast.Bool) -> Ty:
+        return BOOL
+
+    def visit_GearLit(self, e: ast.GearLit) -> Ty:
+        return Ty("gear", None)
+
+    def visit_Name(self, e: ast.Name) -> Ty:
+        t = self.lookup(e.name, e.span)
+        return ERROR if t is None else t
+
+    def visit_Unary(self, e: ast.Unary) -> Ty:
+        if e.op == "not":
+            t = self.condition(e.operand, "the operand of 'not'")
+            return BOOL if not t.bad else ERROR
+        return self.number(e.operand, "the operand of '-'")
+
+    def visit_Latch(self, e: ast.Latch) -> Ty:
+        a = self.condition(e.set, "the condition of latch")
+        b = self.condition(e.reset, "the reset ('until:') of latch")
+        return ERROR if a.bad or b.bad else BOOL
+
+    def other(self, e) -> Ty:
         return self.err(f"not an expression: {type(e).__name__}", getattr(e, "span", Span()))
 
     def _unknown_unit(self, e: ast.Num) -> Ty:
@@ -224,7 +221,7 @@ class ExprTyper:
         msg = f"unknown unit '{unit}'" + (f" (did you mean '{hint}'?)" if hint else "")
         return self.err(msg, e.span)
 
-    def _binary(self, e: ast.Binary) -> Ty:
+    def visit_Binary(self, e: ast.Binary) -> Ty:
         op = e.op
         if op in ast.LOGIC_OPS:
             a = self.condition(e.left, f"the left side of '{op}'")
@@ -259,7 +256,7 @@ class ExprTyper:
         # a constant divisor of 0 is judged with the other values (ruledsl.lang.check.values)
         return Ty("num", _mul_dim(a.dim, b.dim, op == "/"))
 
-    def _step(self, e: ast.Step) -> Ty:
+    def visit_Step(self, e: ast.Step) -> Ty:
         x = self.number(e.x, f"the value blended by {e.kind}")
         x0 = self.number(e.x0, f"x0 of {e.kind}")
         x1 = self.number(e.x1, f"x1 of {e.kind}")
@@ -280,7 +277,7 @@ class ExprTyper:
             return ERROR
         return Ty("num", d)
 
-    def _call(self, e: ast.Call) -> Ty:
+    def visit_Call(self, e: ast.Call) -> Ty:
         f = e.func
         if f not in _ARITY:
             hint = did_you_mean(f, FUNCTIONS)
