@@ -1,23 +1,15 @@
-"""``"module:attribute"`` references: the one place that checks and imports them.
+"""``"module:attribute"`` references: the one place that splits and imports them.
 
-A plant's spec may name its hooks and models this way (so reading a spec imports nothing heavy),
-``--plant`` may name a plant that is not installed, and a study names its runner so.
+``--plant`` may name a plant that is not installed, and a study names its runner so.  (A plant's
+spec holds its hooks as Python objects, not names: see :class:`ruledsl.plant.interface.PlantSpec`.)
 """
 
 from __future__ import annotations
 
 import importlib
-import re
 from typing import Any
 
-__all__ = ["import_ref", "is_ref", "split_ref"]
-
-_REF = re.compile(r"^[A-Za-z_]\w*(\.[A-Za-z_]\w*)*:[A-Za-z_]\w*$")
-
-
-def is_ref(text: str) -> bool:
-    """Whether ``text`` has the form ``package.module:attribute``."""
-    return bool(_REF.match(text))
+__all__ = ["import_ref", "split_ref"]
 
 
 def split_ref(ref: str) -> tuple[str, str]:
