@@ -16,10 +16,11 @@ from pathlib import Path
 from typing import TextIO
 
 from ..errors import RuledslError, UsageError
+from .common import add_run_options, parse_assignments, run_settings
 from .lang import add_plant_arg
 
 __all__ = ["ProgressBar", "add_allow_plant", "add_overwrite", "check_plant_arg", "check_run_plant", "claim_out", "default_out", "default_ruleset",
-           "parse_assignments", "register", "result_table", "table_kpis"]
+           "parse_assignments", "register", "result_table", "run_spec", "table_kpis"]
 
 DEFAULT_RULESET = "short_loading_cycle.rules"
 MAX_ROWS = 10  # cycles shown in the result table (first and last halves beyond that)
@@ -51,28 +52,8 @@ def register(subparsers) -> None:
     p.add_argument("ruleset", nargs="?", default=None,
                    help=f"rule file (default: the shipped rulesets/{DEFAULT_RULESET})")
     add_plant_arg(p, "registered plant name, or a module:attr given with --allow-plant", None)
-    p.add_argument("--machine", default=None, metavar="NAME|FILE", help="built-in machine or TOML file (default: the plant's)")
-    p.add_argument("--site", default=None, metavar="NAME|FILE", help="built-in site or TOML file (default: default)")
-    p.add_argument("--cycles", type=int, default=1, metavar="N", help="loading cycles to run (default: 1)")
-    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
-                   help="override a ruleset param; a bare number is in the param's written unit (repeatable)")
-    p.add_argument("--set", dest="sets", action="append", default=[], metavar="PATH=VALUE",
-                   help="override a machine or site field, e.g. engine.inertia_kgm2=3 or site.pile.slope_deg=30")
     p.add_argument("--out", default=None, metavar="DIR", help="output directory (default: runs/<ruleset>-<plant>-<time>)")
-    p.add_argument("--operator", default=None, metavar="PROFILE|FILE",
-                   help="draw the operator's params from a profile: novice, average, expert or a TOML file "
-                   "(rulesets/operators/)")
-    p.add_argument("--operator-seed", type=int, default=None, metavar="N",
-                   help="which operator of the profile (default: 0); the same N draws the same operator")
-    p.add_argument("--rate", type=float, default=50.0, metavar="HZ", help="operator rate in Hz (default: 50)")
-    p.add_argument("--seed", type=int, default=0, help="random seed handed to the plant (default: 0)")
-    p.add_argument("--phase-limit", type=float, default=60.0, metavar="S",
-                   help="fail when the operator stays in one phase this long (default: 60 s)")
-    p.add_argument("--time-limit", type=float, default=120.0, metavar="S",
-                   help="fail when the run takes longer than this per requested cycle (default: 120 s)")
-    p.add_argument("--no-figures", action="store_true", help="do not draw figures")
-    p.add_argument("--trace", action="store_true",
-                   help="record what built each channel in every step (trace.* columns; see ruledsl explain)")
+    add_run_options(p)  # one per RunSpec field: --machine, --site, --cycles, --param, --set, --seed ...
     p.add_argument("--animate", action="store_true", help="ask the plant for an animation (a plant that draws one)")
     p.add_argument("--fmu", default=None, metavar="FILE.fmu",
                    help="the FMU of the plant 'fmu' (--plant fmu): an FMI 2.0 co-simulation FMU")
@@ -107,18 +88,6 @@ def check_plant_arg(plant: str, allowed: list[str]) -> None:
     why = plant_refusal(plant, allowed)
     if why:
         raise UnknownPlantError(f"--plant: {why}")
-
-
-def parse_assignments(items: list[str], option: str) -> dict[str, str]:
-    """``["a=1", "b.c=x y"]`` -> ``{"a": "1", "b.c": "x y"}``; a missing ``=`` is a UsageError."""
-    out: dict[str, str] = {}
-    for item in items:
-        name, sep, value = item.partition("=")
-        name = name.strip()
-        if not sep or not name:
-            raise UsageError(f"{option} {item!r}: expected NAME=VALUE")
-        out[name] = value.strip()
-    return out
 
 
 def default_ruleset() -> Path:
@@ -339,38 +308,29 @@ def check_run_plant(spec, *, quiet: bool = False) -> list[str]:
     return done
 
 
-def cmd_run(args: argparse.Namespace) -> int:
-    from ..run.loop import RunInterrupted, RunSpec, run
-    from ..run.outdir import record, run_outputs
+def run_spec(args: argparse.Namespace):
+    """The :class:`~ruledsl.run.spec.RunSpec` of ``ruledsl run``'s arguments (checked as usage)."""
+    from ..run.spec import RunSpec
 
     check_plant_arg(args.plant, args.allow_plant)
     ruleset = Path(args.ruleset) if args.ruleset else default_ruleset()
-    if args.operator_seed is not None and args.operator is None:
+    settings = run_settings(args)
+    if settings.get("operator_seed") is not None and settings.get("operator") is None:
         raise UsageError("--operator-seed picks an operator of a profile: give --operator PROFILE too")
-    if args.operator is not None:
+    if settings.get("operator") is not None:
         from ..studies.profiles import profile_path
 
-        profile_path(args.operator)  # an unknown profile name is wrong usage, before anything runs
+        profile_path(settings["operator"])  # an unknown profile name is wrong usage, before anything runs
     out = Path(args.out) if args.out else default_out(ruleset.stem, args.plant)
-    spec = RunSpec(
-        ruleset=ruleset,
-        plant=args.plant,
-        machine=args.machine,
-        site=args.site,
-        cycles=args.cycles,
-        params=parse_assignments(args.param, "--param"),
-        sets=parse_assignments(args.sets, "--set"),
-        seed=args.seed,
-        rate=args.rate,
-        out=out,
-        phase_time_limit=args.phase_limit,
-        cycle_time_limit=args.time_limit,
-        plant_options=_plant_options(args),
-        figures=not args.no_figures,
-        trace=args.trace,
-        operator=args.operator,
-        operator_seed=args.operator_seed or 0,
-    )
+    return RunSpec(ruleset=ruleset, plant=args.plant, out=out, plant_options=_plant_options(args), **settings)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from ..run.loop import RunInterrupted, run
+    from ..run.outdir import record, run_outputs
+
+    spec = run_spec(args)
+    out = spec.out
     if args.check_plant:
         check_run_plant(spec, quiet=args.quiet)
     bar = None if args.quiet else ProgressBar(sys.stderr)

@@ -13,16 +13,20 @@ from pathlib import Path
 
 from ..errors import UsageError
 from .lang import add_plant_arg
+from .common import add_run_options, run_settings
 from .run import (
     add_allow_plant,
     add_overwrite,
     check_plant_arg,
     default_out,
     default_ruleset,
-    parse_assignments,
 )
 
 __all__ = ["Progress", "register"]
+
+# RunSpec fields compare declares itself: each column's machine and operators, and no time series
+# to leave out (the comparison's figures read them)
+_COMPARE_OWN = ("machine", "operator", "operator_seed", "keep_timeseries")
 
 
 class Progress:
@@ -173,12 +177,15 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else default_out("compare", Path(rulesets[0]).stem)
     dirs = [f"runs/{e.label}" for e in cols]
     log = None if args.quiet else (lambda msg: print(msg, file=sys.stderr))
+    from ..run.spec import RunSpec
+
+    settings = run_settings(args, skip=_COMPARE_OWN)
+    figures = settings.pop("figures", True)  # --no-figures: the comparison's figures and the runs'
+    base = RunSpec(ruleset=rulesets[0], plant=args.plant, operator_seed=args.operator_seed or 0, **settings)
     listing = compare(
-        rulesets, machines, out, plant=args.plant, site=args.site, cycles=args.cycles,
-        params=parse_assignments(args.param or [], "--param"), sets=parse_assignments(args.set or [], "--set"), seed=args.seed,
-        rate=args.rate, figures=not args.no_figures, log=log,
+        base, machines, out, rulesets=rulesets, figures=figures, log=log,
         prepare_out=lambda d: claim_out(d, "compare", args.overwrite, dirs),  # once every setting is checked
-        operators=args.operator or (), samples=args.operators or 1, operator_seed=args.operator_seed or 0,
+        operators=args.operator or (), samples=args.operators or 1,
     )
     print((out / "comparison.md").read_text(encoding="utf-8"))
     print(f"written to {out}")
@@ -201,14 +208,8 @@ def register(sub) -> None:
     p.add_argument("--operators", type=int, metavar="N", help="operators drawn of each profile (default: 1)")
     p.add_argument("--operator-seed", type=int, metavar="S", help="the first operator seed (default: 0)")
     add_plant_arg(p, "registered plant name, or a module:attr given with --allow-plant", None)
-    p.add_argument("--site", metavar="NAME|FILE", help="the work site (default: the plant's default)")
-    p.add_argument("--cycles", type=int, default=1, help="loading cycles per run (default: 1)")
-    p.add_argument("--param", action="append", metavar="NAME=VALUE", help="override a ruleset param")
-    p.add_argument("--set", action="append", metavar="PATH=VALUE", help="override a machine/site field on every machine")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--rate", type=float, help="operator rate in Hz (default: the runner's, 50)")
+    add_run_options(p, skip=_COMPARE_OWN)  # one per RunSpec field: --site, --cycles, --param, --set ...
     p.add_argument("--out", metavar="DIR", help="output directory (default: runs/compare-<ruleset>-<time>)")
-    p.add_argument("--no-figures", action="store_true", help="write the tables only")
     p.add_argument("--quiet", action="store_true")
     add_allow_plant(p)
     add_overwrite(p)

@@ -1,6 +1,7 @@
 """One run: its description, its setup, the loop, the records and the output directory.
 
-:mod:`ruledsl.run.loop` is the runner (:class:`RunSpec`, :func:`run`, :func:`run_frame`);
+:mod:`ruledsl.run.spec` describes one run (:class:`RunSpec`, the one source of its options);
+:mod:`ruledsl.run.loop` is the runner (:func:`run`, :func:`run_frame`);
 :mod:`ruledsl.run.setup` loads the ruleset, machine and site and resolves the parameters;
 :mod:`ruledsl.run.record` keeps the rows and writes the files; :mod:`ruledsl.run.columns`
 describes the time series' columns; :mod:`ruledsl.run.outdir` owns the output directories;
@@ -16,7 +17,8 @@ from __future__ import annotations
 import sys
 import types
 
-from .loop import CONFIG, SUMMARY, TIMESERIES, RunInterrupted, RunSpec, run, run_frame
+from .loop import CONFIG, SUMMARY, TIMESERIES, RunInterrupted, run, run_frame
+from .spec import RunSpec
 
 __all__ = ["CONFIG", "SUMMARY", "TIMESERIES", "RunInterrupted", "RunSpec", "run", "run_frame"]
 

@@ -33,7 +33,6 @@ operability measures of :mod:`ruledsl.report.operability`, and the bookkeeping o
 from __future__ import annotations
 
 import math
-import numbers
 import os
 import signal
 import threading
@@ -45,11 +44,11 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..errors import PlantError, RuledslError, RunError, UsageError
+from ..errors import PlantError, RuledslError, RunError
 from ..plant.control import ControlStep
-from ..plant.interface import default_plant
 from .record import Recorder, write_json, write_parquet
 from .setup import load_configs, load_ruleset, resolve_params
+from .spec import RunSpec
 from .summary import summarise
 from .timeouts import Taken
 
@@ -59,57 +58,6 @@ TIMESERIES = "timeseries.parquet"
 SUMMARY = "summary.json"
 CONFIG = "config.json"
 PROGRESS_EVERY_S = 0.2  # simulated seconds between progress reports
-
-
-@dataclass
-class RunSpec:
-    """Everything that defines one run; small and picklable, so sweeps can ship it to workers.
-
-    ``params`` maps a ruleset param to a value: text as on the command line (``"7"`` in the param's
-    written unit, ``"7 deg"`` with a unit) or a number, which is likewise taken in the written unit.
-    ``sets`` maps a dotted machine or site field path to a value text (``--set``): a path starting
-    with ``machine.`` or ``site.`` goes there; otherwise to the model that has its first component
-    (the machine when both do).  ``out`` None: write nothing, only return the summary.
-    ``plant_options`` are keyword arguments of the plant factory (``animate=True`` ...).
-    ``keep_timeseries`` False skips ``timeseries.parquet``; ``figures`` False skips the figures.
-    ``operator`` names an operator profile (``expert``, or a TOML file: :mod:`ruledsl.profiles`);
-    its operator ``operator_seed`` is drawn into the params (a param may not be both given and drawn).
-    """
-
-    ruleset: str | Path | None = None
-    plant: str = field(default_factory=default_plant)  # the registry's default plant
-    machine: str | None = None
-    site: str | None = None
-    cycles: int = 1
-    params: dict[str, str | float] = field(default_factory=dict)
-    sets: dict[str, Any] = field(default_factory=dict)
-    seed: int = 0
-    rate: float = 50.0
-    out: str | Path | None = None
-    phase_time_limit: float = 60.0
-    cycle_time_limit: float = 120.0
-    plant_options: dict[str, Any] = field(default_factory=dict)
-    keep_timeseries: bool = True
-    figures: bool = True
-    trace: bool = False  # record what built each channel (trace.* columns; ruledsl explain)
-    operator: str | None = None
-    operator_seed: int = 0
-
-    def validate(self) -> None:
-        """Raise UsageError for settings no run can have (checked before anything is built)."""
-        if isinstance(self.cycles, bool) or not isinstance(self.cycles, numbers.Integral) or self.cycles < 1:
-            raise UsageError(f"cycles must be a whole number >= 1, got {self.cycles!r}")
-        for name in ("rate", "phase_time_limit", "cycle_time_limit"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v) or v <= 0:
-                raise UsageError(f"{name.replace('_', ' ')} must be a finite number > 0, got {v!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, numbers.Integral):
-            raise UsageError(f"seed must be a whole number, got {self.seed!r}")
-        s = self.operator_seed
-        if isinstance(s, bool) or not isinstance(s, numbers.Integral) or s < 0:
-            raise UsageError(f"operator seed must be a whole number >= 0, got {s!r}")
-        self.cycles, self.seed = int(self.cycles), int(self.seed)  # numpy integers from a sweep plan
-        self.operator_seed = int(s)
 
 
 class RunInterrupted(KeyboardInterrupt):

@@ -29,14 +29,15 @@ import math
 import os
 import sys
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 from ..errors import UsageError
 from ..files import write_text
 from ..run.setup import load_configs
-from .executors import DEFAULT_RUNNER, RunTask, build_run_spec, execute, plant_for
+from ..run.spec import RunSpec
+from .executors import DEFAULT_RUNNER, RunTask, execute, plant_for
 from .store import summary_columns
 
 __all__ = ["Entry", "compare", "comparison_markdown", "entries", "kpi_table", "machine_labels"]
@@ -204,42 +205,50 @@ def entries(rulesets: Sequence[str], machines: Sequence[str | None], profiles: S
     return out
 
 
-def compare(ruleset: str | Sequence[str], machines: Sequence[str | None], out_dir: str | os.PathLike, *,
-            plant: str | None = None, site: str | None = None, cycles: int = 1, params: Mapping[str, Any] | None = None,
-            sets: Mapping[str, str] | None = None, seed: int = 0, rate: float | None = None,
-            plant_options: Mapping[str, Any] | None = None, figures: bool = True,
-            run_figures: bool | None = None, runner: str = DEFAULT_RUNNER, log=None,
-            prepare_out=None, operators: Sequence[str] = (), samples: int = 1,
-            operator_seed: int = 0) -> list[dict[str, Any]]:
+def compare(base: RunSpec | str | os.PathLike | Sequence[str], machines: Sequence[str | None],
+            out_dir: str | os.PathLike, *, rulesets: Sequence[str] = (), operators: Sequence[str] = (),
+            samples: int = 1, figures: bool = True, run_figures: bool | None = None, runner: str = DEFAULT_RUNNER,
+            log=None, prepare_out=None, **settings: Any) -> list[dict[str, Any]]:
     """Run every rule file on every machine and write the comparison; return comparison.json's list.
 
-    ``ruleset`` is one rule file or several (compared with each other).  ``operators`` names
-    operator profiles: every (rule file, machine) is then driven by ``samples`` operators of each
-    (operator seeds ``operator_seed`` ...), its KPIs are their means, and ``comparison.md`` adds
-    each KPI's spread over them (mean, std, P10, P90; :mod:`ruledsl.spread`).
-    ``figures`` draws the comparison figures; ``run_figures`` (default: the same) each run's own.
-    ``prepare_out(out_dir)`` is called once the machines, the settings and the rule file are
-    checked, before the first run writes anything (the command claims the directory there).
+    ``base`` is the :class:`~ruledsl.run.spec.RunSpec` every run starts from (its rule file, plant,
+    site, cycles, params, sets, seed, rate ...); each column of the comparison changes its machine
+    (``machines``), its rule file (``rulesets``, compared with each other) or its operator.  For
+    the keyword style of before, ``base`` may be the rule file (or the list of them) and
+    ``settings`` RunSpec fields (``plant=..., cycles=...``; None keeps the default).
+    ``operators`` names operator profiles (``base.operator`` is one): every (rule file, machine)
+    is then driven by ``samples`` operators of each (operator seeds ``base.operator_seed`` ...),
+    its KPIs are their means, and ``comparison.md`` adds each KPI's spread over them (mean, std,
+    P10, P90; :mod:`ruledsl.spread`).  ``figures`` draws the comparison figures; ``run_figures``
+    (default: the same) each run's own.  ``prepare_out(out_dir)`` is called once the machines,
+    the settings and the rule file are checked, before the first run writes anything (the
+    command claims the directory there).
     """
     import pandas as pd
 
-    rulesets = [ruleset] if isinstance(ruleset, (str, os.PathLike)) else [str(r) for r in ruleset]
-    if plant is None:
-        from ..plant.interface import default_plant
-
-        plant = default_plant()
-    machines = list(machines) or [None]
+    if not isinstance(base, RunSpec):
+        files = [base] if isinstance(base, (str, os.PathLike)) else [str(r) for r in base]
+        rulesets = [*files, *rulesets]
+        base = RunSpec(ruleset=files[0] if files else None, **{k: v for k, v in settings.items() if v is not None})
+    elif settings:
+        raise TypeError(f"compare() takes the run's settings in its RunSpec, not as {', '.join(settings)}")
+    rulesets = [str(r) for r in rulesets] or [str(base.ruleset)]
+    if base.operator is not None and not operators:
+        operators = [str(base.operator)]
+    base = replace(base, keep_timeseries=True, figures=figures if run_figures is None else run_figures,
+                   operator=None)
+    machines = list(machines) or [base.machine]
+    operator_seed = base.operator_seed
     if samples < 1 or operator_seed < 0:
         raise UsageError("--operators must be at least 1 and --operator-seed at least 0")
     cols = entries(rulesets, machines, operators)
     if len(cols) < 2:
         raise UsageError("compare needs at least two machines, rule files or operator profiles")
     out = Path(out_dir)
-    options = dict(plant_options or {})
-    plant_obj = plant_for(plant, options)
+    plant_obj = plant_for(base.plant, dict(base.plant_options))
     spec = plant_obj.spec
     seeds = list(range(operator_seed, operator_seed + samples)) if operators else [None]
-    given = dict(params or {})
+    given = dict(base.params)
     loaded: dict[str, Any] = {}
     if runner == DEFAULT_RUNNER:  # a broken rule file, a misspelt param or a bad profile stops here
         from ..run.setup import load_ruleset, resolve_params
@@ -252,24 +261,16 @@ def compare(ruleset: str | Sequence[str], machines: Sequence[str | None], out_di
                 operator_params(prof, operator_seed, given, loaded[r])
 
     def task(e: Entry, s: int | None) -> RunTask:
-        ps = given
-        if e.profile is not None:
-            from .profiles import draw_operator, load_profile
-
-            ps = {**given, **draw_operator(load_profile(e.profile), s)}
         where = out / "runs" / e.label / (f"op{s}" if s is not None else "")
-        return RunTask(run_id=e.label if s is None else f"{e.label}/op{s}", ruleset=e.ruleset, plant=plant,
-                       machine=e.machine_ref, site=site, seed=seed, cycles=cycles, rate=rate, params=ps,
-                       sets=dict(sets or {}), plant_options=options, out_dir=str(where), keep_timeseries=True,
-                       figures=figures if run_figures is None else run_figures, runner=runner)
+        run = replace(base, ruleset=e.ruleset, machine=e.machine_ref, operator=e.profile,
+                      operator_seed=s if s is not None else 0, out=str(where))
+        return RunTask(run_id=e.label if s is None else f"{e.label}/op{s}", spec=run.drawn(), runner=runner)
 
     tasks = {e.label: [task(e, s) for s in seeds] for e in cols}
-    check = getattr(build_run_spec(tasks[cols[0].label][0]), "validate", None)
-    if check is not None:  # cycles, rate, seed no run can have stop here, not in every run
-        check()
+    base.validate()  # cycles, rate, seed no run can have stop here, not in every run
     models: dict[str, Any] = {}
     for e in cols:  # a misspelt machine or field stops before any run
-        models[e.label], _site = load_configs(spec, e.machine_ref, site, dict(sets or {}))
+        models[e.label], _site = load_configs(spec, e.machine_ref, base.site, dict(base.sets))
     if prepare_out is not None:
         prepare_out(out)
     summaries: dict[str, dict[str, Any] | None] = {}

@@ -26,11 +26,11 @@ from typing import Any
 
 from ..errors import environment_error
 from ..refs import import_ref
+from ..run.spec import RunSpec
 
 __all__ = [
     "ExecutorHandle",
     "RunTask",
-    "build_run_spec",
     "dask_executor",
     "environment_error",
     "execute",
@@ -45,45 +45,20 @@ DEFAULT_RUNNER = "ruledsl.run:run"
 
 @dataclass(frozen=True)
 class RunTask:
-    """One run of a study, small enough to pickle cheaply for any executor."""
+    """One run of a study, small enough to pickle cheaply for any executor: its id, its
+    :class:`~ruledsl.run.spec.RunSpec` (``spec.out`` is where it writes) and the runner."""
 
     run_id: str
-    ruleset: str
-    plant: str
-    machine: str | None
-    site: str | None
-    seed: int
-    cycles: int
-    rate: float | None
-    params: dict[str, Any]
-    sets: dict[str, str]  # dotted path -> value text, as ``--set`` takes it
-    plant_options: dict[str, Any]
-    out_dir: str
-    keep_timeseries: bool = False
-    figures: bool = False
-    runner: str = DEFAULT_RUNNER  # "module:attr" of run(spec, *, plant=None); its module has RunSpec
+    spec: RunSpec
+    runner: str = DEFAULT_RUNNER  # "module:attr" of run(spec, *, plant=None, compiled=None)
     # path -> sha256 of the files the run reads (rule file, machine/site files), when the executor
     # shipped copies to its workers (a Dask cluster without a shared disk: see share_files)
     shared: dict[str, str] = field(default_factory=dict)
 
-
-def build_run_spec(task: RunTask) -> Any:
-    """The runner module's ``RunSpec`` for ``task`` (see :class:`ruledsl.run.RunSpec`).
-
-    A setting left as None (rate, machine, site) keeps the runner's default.
-    """
-    import importlib
-
-    from ..refs import split_ref
-
-    module = importlib.import_module(split_ref(task.runner)[0])
-    kwargs = {
-        "ruleset": task.ruleset, "plant": task.plant, "machine": task.machine, "site": task.site,
-        "seed": task.seed, "cycles": task.cycles, "rate": task.rate, "params": dict(task.params),
-        "sets": dict(task.sets), "plant_options": dict(task.plant_options), "out": task.out_dir,
-        "keep_timeseries": task.keep_timeseries, "figures": task.figures,
-    }
-    return module.RunSpec(**{k: v for k, v in kwargs.items() if v is not None})
+    @property
+    def out_dir(self) -> str:
+        """Where the run writes (its spec's ``out``)."""
+        return str(self.spec.out)
 
 
 # Per thread: a Dask worker with --nthreads 2 runs two tasks at once in one process, and a plant is
@@ -141,19 +116,19 @@ def _compiled_for(task: RunTask, plant: Any) -> dict[str, Any]:
     (a missing file, another runner) returns ``{}`` and leaves loading to the runner, which
     reports the problem in its own words.
     """
-    if task.runner != DEFAULT_RUNNER:
+    if task.runner != DEFAULT_RUNNER or task.spec.ruleset is None:
         return {}
     try:
-        st = os.stat(task.ruleset)
+        st = os.stat(task.spec.ruleset)
     except OSError:
         return {}
-    key = (os.path.abspath(task.ruleset), st.st_mtime_ns, st.st_size, plant.spec.name, id(plant.spec))
+    key = (os.path.abspath(task.spec.ruleset), st.st_mtime_ns, st.st_size, plant.spec.name, id(plant.spec))
     cache = _compiled_cache()  # per thread, like the plants
     compiled = cache.get(key)
     if compiled is None:
         from ..run.setup import load_ruleset
 
-        compiled = load_ruleset(task.ruleset, plant.spec)
+        compiled = load_ruleset(task.spec.ruleset, plant.spec)
         if len(cache) >= 8:  # a few rulesets per sweep (the axis 'ruleset'): keep the cache from growing
             cache.clear()
         cache[key] = compiled
@@ -188,7 +163,8 @@ def _localise(task: RunTask) -> RunTask:
 
     changes: dict[str, str] = {}
     for attr in ("ruleset", "machine", "site"):
-        path = getattr(task, attr)
+        path = getattr(task.spec, attr)
+        path = str(path) if path is not None else None
         digest = task.shared.get(path) if path else None
         if digest is None:
             continue
@@ -198,7 +174,7 @@ def _localise(task: RunTask) -> RunTask:
             same = False
         if not same and os.path.exists(shared_path(digest, path)):
             changes[attr] = shared_path(digest, path)
-    return replace(task, **changes) if changes else task
+    return replace(task, spec=replace(task.spec, **changes)) if changes else task
 
 
 def worker_name() -> str:
@@ -227,13 +203,13 @@ def execute(task: RunTask) -> dict[str, Any]:
     env = False
     try:
         task = _localise(task)
-        plant = plant_for(task.plant, task.plant_options)
+        plant = plant_for(task.spec.plant, dict(task.spec.plant_options))
         runner = import_ref(task.runner)
         from ..run.outdir import clear
 
         clear(task.out_dir)  # a rerun (--retry-failed): no stale file of the last try beside the new ones
         os.makedirs(task.out_dir, exist_ok=True)
-        summary = runner(build_run_spec(task), plant=plant, **_compiled_for(task, plant))
+        summary = runner(task.spec, plant=plant, **_compiled_for(task, plant))
         env = bool(summary.get("environment_error"))  # a failed import, also of the KPIs
         ok = bool(summary.get("completed")) and not env
         error = None if ok else str(summary.get("failure") or summary.get("kpi_error") or "run did not complete")
@@ -247,7 +223,7 @@ def execute(task: RunTask) -> dict[str, Any]:
             where = f" (at {tb[-1].filename}:{tb[-1].lineno})" if tb else ""
             error = f"{type(exc).__name__}: {exc}{where}"
         if not isinstance(exc, RuledslError):
-            _drop_plant(task.plant, task.plant_options)  # its state is unknown now
+            _drop_plant(task.spec.plant, dict(task.spec.plant_options))  # its state is unknown now
     return {
         "run_id": task.run_id,
         "status": "ok" if ok else ("error" if env else "failed"),

@@ -51,10 +51,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, model_validator
 
 from ..errors import ConfigError, Span, UsageError, did_you_mean, toml_error
-from ..plant.interface import default_plant
+from ..run.spec import RunSpec, plan_fields, run_options
 from .store import ResultStore, summary_columns
 
 __all__ = [
@@ -129,21 +129,10 @@ class RandomTable(BaseModel):
     axes: dict[str, Distribution] = {}
 
 
-class Plan(BaseModel):
-    """A parsed, validated plan.  ``grid`` and ``random.axes`` map axis names to values."""
+class _PlanBase(BaseModel):
+    """What a plan has besides its run settings: the axes (``grid``, ``random``) and its file."""
 
     model_config = ConfigDict(extra="forbid", populate_by_name=True)
-    plant: str = Field(default_factory=default_plant)  # the registry's default plant
-    cycles: int = Field(1, ge=1)
-    machine: str | None = None
-    site: str | None = None
-    seed: int = 0
-    operator: str | None = None  # one operator profile for every run (or the axis 'operator')
-    operator_seed: int = Field(0, ge=0)  # the first operator drawn of each profile
-    rate: float | None = Field(None, gt=0)
-    params: dict[str, Scalar] = {}
-    sets: dict[str, Scalar | list[Scalar]] = Field(default_factory=dict, alias="set")
-    plant_options: dict[str, Any] = {}
     grid: dict[str, list[Scalar]] = {}
     random: RandomTable | None = None
     source: str | None = Field(None, exclude=True)
@@ -217,7 +206,23 @@ class Plan(BaseModel):
             "params": dict(sorted(self.params.items())),
             "set": dict(sorted(self.sets.items())),
             "plant_options": self.plant_options,
+            # the settings added since (a run's time limits, its trace): named when not the default
+            **{k: getattr(self, k) for k in _LATER_SETTINGS if getattr(self, k) != getattr(_DEFAULT_RUN, k)},
         }
+
+
+Plan = create_model("Plan", __base__=_PlanBase, __module__=__name__, **plan_fields())
+Plan.__doc__ = """A parsed, validated plan: the run settings of :class:`~ruledsl.run.spec.RunSpec` (the same
+names, one list: :func:`ruledsl.run.spec.plan_fields`), and ``grid`` and ``random.axes``, which map
+axis names to values."""
+
+_DEFAULT_RUN = RunSpec()
+# the settings a sweep's fingerprint names as it always did, and those it names when not the default
+_FIRST_SETTINGS = ("plant", "cycles", "machine", "site", "seed", "operator", "operator_seed", "rate", "params",
+                   "sets", "plant_options")
+_LATER_SETTINGS = tuple(name for name, o, _ in run_options()
+                        if not o.placement and o.fingerprint and name not in _FIRST_SETTINGS)
+_SETTINGS = tuple(name for name, o, _ in run_options() if not o.placement)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -368,9 +373,20 @@ def _toml_text(v: Any) -> str:
 
 def make_tasks(plan: Plan, points: Iterable[RunPoint], ruleset: str, out_dir: str | os.PathLike,
                *, keep_timeseries: bool = False, runner: str | None = None):
-    """The small, picklable task of each run (see :class:`ruledsl.studies.executors.RunTask`)."""
+    """The small, picklable task of each run (see :class:`ruledsl.studies.executors.RunTask`).
+
+    Each run's :class:`~ruledsl.run.spec.RunSpec` is the plan's settings (a setting left as None
+    keeps the run's default) with the point's axis values; its operator is drawn into its params
+    (:meth:`RunSpec.drawn <ruledsl.run.spec.RunSpec.drawn>`), ``keep_timeseries`` (``--keep-timeseries``)
+    keeps every run's time series whatever the plan says.
+    """
+    from dataclasses import replace
+
     from .executors import RunTask
 
+    base = RunSpec(**{k: getattr(plan, k) for k in _SETTINGS if getattr(plan, k) is not None})
+    if keep_timeseries:
+        base = replace(base, keep_timeseries=True)
     tasks = []
     profiles: dict[str, Any] = {}
     for pt in points:
@@ -380,22 +396,20 @@ def make_tasks(plan: Plan, points: Iterable[RunPoint], ruleset: str, out_dir: st
             if k.startswith("set."):
                 sets[k[4:]] = _toml_text(v)
         rules = ruleset_file(pt.values["ruleset"]) if "ruleset" in pt.values else ruleset
-        tasks.append(RunTask(
-            run_id=pt.run_id,
+        spec = replace(
+            base,
             ruleset=os.path.abspath(rules),  # workers may start elsewhere
-            plant=plan.plant,
             machine=pt.values.get("machine", plan.machine),
             site=pt.values.get("site", plan.site),
             seed=int(pt.values.get("seed", plan.seed)),
-            cycles=plan.cycles,
-            rate=plan.rate,
-            params=params,
+            params=params,  # the operator drawn in (point_params), as RunSpec.drawn does
             sets=sets,
             plant_options=dict(plan.plant_options),
-            out_dir=str(Path(out_dir) / "runs" / pt.run_id),
-            keep_timeseries=keep_timeseries,
-            **({"runner": runner} if runner else {}),
-        ))
+            operator=None,
+            operator_seed=0,
+            out=str(Path(out_dir) / "runs" / pt.run_id),
+        )
+        tasks.append(RunTask(run_id=pt.run_id, spec=spec, **({"runner": runner} if runner else {})))
     return tasks
 
 

@@ -244,13 +244,13 @@ def _share_files(tasks: list, executor_handle) -> list:
 
     digests: dict[str, str] = {}
     for t in tasks:
-        for path in (t.ruleset, t.machine, t.site):
+        for path in (t.spec.ruleset, t.spec.machine, t.spec.site):
             if path and path not in digests and os.path.isfile(path):
                 digests[path] = file_digest(path)
     if not digests:
         return tasks
     executor_handle.share({shared_path(d, p): Path(p).read_bytes() for p, d in digests.items()})
-    return [replace(t, shared={p: digests[p] for p in (t.ruleset, t.machine, t.site) if p in digests})
+    return [replace(t, shared={p: digests[p] for p in (t.spec.ruleset, t.spec.machine, t.spec.site) if p in digests})
             for t in tasks]
 
 

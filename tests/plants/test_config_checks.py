@@ -373,13 +373,14 @@ def test_a_file_over_the_size_limit_is_not_read(tmp_path):
 
 def test_the_error_a_sweep_records_does_not_echo_the_file(tmp_path):
     """What a sweep worker (local or Dask) puts in the table's ``error`` column: ``execute``'s error."""
+    from ruledsl.run.spec import RunSpec
     from ruledsl.studies.executors import RunTask, execute
 
     write(tmp_path / "secrets.env", f"API_TOKEN={SECRET}\n")
     machine = write(tmp_path / "m.toml", 'extends = "secrets.env"\n')
     rules = Path(__file__).resolve().parents[2] / "rulesets" / "short_loading_cycle.rules"
-    task = RunTask(run_id="r1", ruleset=str(rules), plant="lumped", machine=str(machine), site=None, seed=0,
-                   cycles=1, rate=None, params={}, sets={}, plant_options={}, out_dir=str(tmp_path / "r1"))
+    task = RunTask(run_id="r1", spec=RunSpec(ruleset=str(rules), plant="lumped", machine=str(machine),
+                                             out=str(tmp_path / "r1")))
     result = execute(task)
     assert result["status"] == "failed" and result["summary"] is None
     assert "TOML syntax error" in result["error"] and str(tmp_path / "secrets.env") in result["error"]

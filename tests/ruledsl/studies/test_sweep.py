@@ -459,11 +459,11 @@ def test_a_worker_uses_its_shipped_copy_only_where_its_own_file_is_missing_or_di
     copy.parent.mkdir(parents=True, exist_ok=True)
     copy.write_bytes(rules.read_bytes())
     task = replace(task, shared={str(rules): digest})
-    assert _localise(task).ruleset == str(rules)  # the worker's own file is the same: use it
+    assert _localise(task).spec.ruleset == str(rules)  # the worker's own file is the same: use it
     rules.write_text(rules.read_text() + "\n# edited on the worker's disk\n")
-    assert _localise(task).ruleset == str(copy)  # different here: the client's version wins
+    assert _localise(task).spec.ruleset == str(copy)  # different here: the client's version wins
     rules.unlink()
-    assert _localise(task).ruleset == str(copy)  # missing here
+    assert _localise(task).spec.ruleset == str(copy)  # missing here
 
 
 def test_dry_run_lists_the_runs_and_what_is_already_done(tmp_path, capsys):
