@@ -24,9 +24,8 @@ from .run import (
 
 __all__ = ["Progress", "register"]
 
-# RunSpec fields compare declares itself: each column's machine and operators, and no time series
-# to leave out (the comparison's figures read them)
-_COMPARE_OWN = ("machine", "operator", "operator_seed", "keep_timeseries")
+# RunSpec fields compare declares itself: each column's machine and operators
+_COMPARE_OWN = ("machine", "operator", "operator_seed")
 
 
 class Progress:

@@ -53,6 +53,7 @@ class Option:
     check: dict = field(default_factory=dict)
     fingerprint: bool = True
     study_default: Any = _SAME
+    requires: tuple[str, ...] = ()
 
 
 def _opt(default: Any = None, *, factory: Any = None, **option: Any) -> Any:
@@ -111,7 +112,7 @@ class RunSpec:
     operator: str | None = _opt(None, flag="--operator", metavar="PROFILE|FILE",
                                 help="draw the operator's params from a profile: novice, average, expert "
                                 "or a TOML file (rulesets/operators/)")
-    operator_seed: int = _opt(0, flag="--operator-seed", metavar="N", check={"ge": 0},
+    operator_seed: int = _opt(0, flag="--operator-seed", metavar="N", check={"ge": 0}, requires=("operator",),
                               help="which operator of the profile; the same N draws the same operator")
 
     def validate(self) -> None:

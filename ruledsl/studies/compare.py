@@ -235,8 +235,8 @@ def compare(base: RunSpec | str | os.PathLike | Sequence[str], machines: Sequenc
     rulesets = [str(r) for r in rulesets] or [str(base.ruleset)]
     if base.operator is not None and not operators:
         operators = [str(base.operator)]
-    base = replace(base, keep_timeseries=True, figures=figures if run_figures is None else run_figures,
-                   operator=None)
+    # each run's figures: the base's unless compare draws none (run_figures: the runs' alone)
+    base = replace(base, figures=base.figures and (figures if run_figures is None else run_figures), operator=None)
     machines = list(machines) or [base.machine]
     operator_seed = base.operator_seed
     if samples < 1 or operator_seed < 0:
