@@ -171,7 +171,12 @@ def toy_figures(df, summary, out_dir, *, machine, site):
 
 
 class FakeOperator:
-    """Phases of fixed durations in order; after the last the first again (or a final phase)."""
+    """Phases of fixed durations in order; after the last the first again (or a final phase).
+
+    A :class:`ruledsl.lang.runtime.driven.DrivenOperator`: what the runner reads of an operator.
+    """
+
+    value_names = ("time_in_phase", "seen_position")
 
     def __init__(self, phases, outputs, params, final=None, nan_at=None):
         self.phases = list(phases)  # [(name, duration_s), ...]; duration None: stay forever
@@ -187,6 +192,7 @@ class FakeOperator:
         self.final = False
         self.values = {"time_in_phase": 0.0}
         self.started = False
+        self.transitions = 0
 
     @property
     def phase(self):
@@ -203,6 +209,7 @@ class FakeOperator:
             else:
                 self.index = (self.index + 1) % len(self.phases)
             self.entry = t
+            self.transitions += 1
         self.values = {"time_in_phase": t - self.entry, "seen_position": signals["position"]}
         out = dict(self.outputs(self.phase, t - self.entry, self.params))
         if self.nan_at is not None and t >= self.nan_at - 1e-12:

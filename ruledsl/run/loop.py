@@ -45,6 +45,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import PlantError, RuledslError, RunError
+from ..lang.runtime.driven import DrivenOperator
 from ..plant.control import ControlStep
 from .record import Recorder, write_json, write_parquet
 from .setup import load_configs, load_ruleset, resolve_params
@@ -195,7 +196,7 @@ def _first_bad(obs: dict[str, float]) -> tuple[str, float] | None:
     return None
 
 
-def _simulate(plant, op, machine, site, spec: RunSpec, progress) -> tuple[Recorder, _State]:
+def _simulate(plant, op: DrivenOperator, machine, site, spec: RunSpec, progress) -> tuple[Recorder, _State]:
     pspec = plant.spec
     rate = float(spec.rate)
     control = ControlStep(pspec, rate)
@@ -214,7 +215,7 @@ def _simulate(plant, op, machine, site, spec: RunSpec, progress) -> tuple[Record
         initial = op.phase
         prev = initial
         phase_entry_k = 0
-        entries = getattr(op, "transitions", None)  # phase entries so far: sees a phase re-enter itself
+        entries = op.transitions  # phase entries so far: sees a phase re-enter itself
         cyc = _Cycle(1, 0, 0)
         st.cycles.append(cyc)
         k = 0
@@ -227,11 +228,11 @@ def _simulate(plant, op, machine, site, spec: RunSpec, progress) -> tuple[Record
                 name, v = _first_bad(obs) or ("?", math.nan)
                 st.failure = f"plant returned a non-finite value: {name} = {v} at t = {t:.3f} s"
                 if rec is not None and u is not None:
-                    rec.add(t, prev, cyc.number, u, obs, getattr(op, "values", None))
+                    rec.add(t, prev, cyc.number, u, obs, op.values)
                 break
             raw = op.step(t, obs)
             phase = op.phase
-            now = getattr(op, "transitions", None)
+            now = op.transitions
             entered = now != entries  # a transition was taken, possibly of the phase to itself
             entries = now
             if entered or phase != prev:
@@ -239,7 +240,7 @@ def _simulate(plant, op, machine, site, spec: RunSpec, progress) -> tuple[Record
                     st.taken.append(Taken(cyc.number, t, prev, phase, t - phase_entry_k / rate))
                 phase_entry_k = k  # the stuck detector times each stay from its entry
             if phase != prev or k == 0:  # whether a phase is final changes only with the phase
-                final = bool(getattr(op, "final", False))
+                final = bool(op.final)
                 if final or (phase == initial and phase != prev):
                     _close(cyc, k, n_rows)
                     done = sum(c.completed for c in st.cycles)
@@ -256,9 +257,9 @@ def _simulate(plant, op, machine, site, spec: RunSpec, progress) -> tuple[Record
             if nan_name is not None:
                 st.failure = f"operator output {nan_name!r} is NaN at t = {t:.3f} s (phase {phase!r})"
                 break
-            values = getattr(op, "values", None)
+            values = op.values
             if rec is None:
-                rec = Recorder(pspec.inputs, pspec.signals, _let_names(op, values))
+                rec = Recorder(pspec.inputs, pspec.signals, list(op.value_names))
             rec.add(t, phase, cyc.number, u, obs, values)
             n_rows += 1
             cyc.counts[phase] = cyc.counts.get(phase, 0) + 1
@@ -303,18 +304,6 @@ def _simulate(plant, op, machine, site, spec: RunSpec, progress) -> tuple[Record
     if last is not None and last.end_k is None:
         _close(last, st.k, _rows_of(last), completed=False)
     return rec, st
-
-
-def _let_names(op: Any, values: Any) -> list[str]:
-    """Every let of every phase, when the compiled ruleset tells (else those of the first step)."""
-    names: dict[str, None] = {}  # ordered, and a test of membership that does not grow with the file
-    per_phase = getattr(getattr(op, "compiled", None), "let_names", None)
-    for group in per_phase or ():
-        names.update(dict.fromkeys(group))
-    for group in getattr(getattr(op, "compiled", None), "trace_columns", None) or ():  # a traced run
-        names.update(dict.fromkeys(group))
-    names.update(dict.fromkeys(values or ()))
-    return list(names)
 
 
 def _rows_of(c: _Cycle) -> int:

@@ -280,7 +280,8 @@ def signal_error(exc: KeyError) -> RunError:
 
 
 class Operator:
-    """One operator on plain floats; see the module docstring for the step semantics."""
+    """One operator on plain floats; see the module docstring for the step semantics.  It is a
+    :class:`~ruledsl.lang.runtime.driven.DrivenOperator`: what a runner reads of it."""
 
     def __init__(self, compiled: CompiledRuleset, P: list[float]):
         self.compiled = compiled
@@ -406,6 +407,11 @@ class Operator:
         if self._last is None:
             return {}
         return dict(zip(self.compiled.let_names[self._ph], self._last[1]))
+
+    @property
+    def value_names(self) -> tuple[str, ...]:
+        """Every name ``values`` may hold over a run: the lets of every phase, in order."""
+        return tuple(dict.fromkeys(n for group in self.compiled.let_names for n in group))
 
     @property
     def outputs(self) -> dict[str, float | str] | None:

@@ -50,3 +50,11 @@ class TracedOperator(Operator):
         out.update(zip(self.compiled.trace_columns[self._ph], self._last[2]))
         out["trace.transition"] = float(self._T[0])
         return out
+
+    @property
+    def value_names(self) -> tuple[str, ...]:
+        """The lets, every part of every channel (``trace.*``) and ``trace.transition``."""
+        names = dict.fromkeys(n for group in self.compiled.let_names for n in group)
+        names.update(dict.fromkeys(n for group in self.compiled.trace_columns for n in group))
+        names["trace.transition"] = None
+        return tuple(names)
