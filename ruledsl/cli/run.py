@@ -9,14 +9,12 @@ interrupted (the files are written in every case).
 from __future__ import annotations
 
 import argparse
-import itertools
 import sys
 import time
 from pathlib import Path
-from typing import TextIO
 
 from ..errors import RuledslError, UsageError
-from .common import add_run_options, parse_assignments, run_settings
+from .common import ProgressBar, add_run_options, parse_assignments, run_settings
 from .lang import add_plant_arg
 
 __all__ = ["ProgressBar", "add_allow_plant", "add_overwrite", "check_plant_arg", "check_run_plant", "claim_out", "default_out", "default_ruleset",
@@ -108,77 +106,6 @@ def default_out(*parts: str) -> Path:
         n += 1
         out = base.with_name(f"{base.name}-{n}")
     return out
-
-
-class ProgressBar:
-    """A one-line progress bar on a terminal: cycles done, simulated time, phase, speed.
-
-    Writes only when ``stream`` is a TTY (or ``force``), at most ~10 times a second, with ``\\r``
-    and no dependency.  The fraction counts cycles and, within the current one, the time against
-    the mean length of the cycles before it (30 s before the first ends).
-    """
-
-    WIDTH = 24
-
-    def __init__(self, stream: TextIO | None = None, *, force: bool = False, guess_cycle_s: float = 30.0):
-        self.stream = stream or sys.stderr
-        self.enabled = force or bool(getattr(self.stream, "isatty", lambda: False)())
-        self.guess = guess_cycle_s
-        self.last_draw = 0.0
-        self.cycle_starts: dict[int, float] = {1: 0.0}  # the first cycle starts at t = 0
-        self.shown = False
-
-    def __call__(self, info: dict) -> None:
-        if not self.enabled:
-            return
-        if info.get("done"):
-            self.finish()
-            return
-        if "stage" in info:  # the simulation is over; figures or a plant's artifacts are being written
-            self.stage(info)
-            return
-        cycle, cycles, t = int(info["cycle"]), int(info["cycles"]), float(info["t"])
-        self.cycle_starts.setdefault(cycle, t)
-        now = time.monotonic()
-        if now - self.last_draw < 0.1:
-            return
-        self.last_draw = now
-        starts = [self.cycle_starts[c] for c in sorted(self.cycle_starts)]
-        lengths = [b - a for a, b in itertools.pairwise(starts)]
-        est = sum(lengths) / len(lengths) if lengths else self.guess
-        within = min(0.99, (t - self.cycle_starts[cycle]) / est) if est > 0 else 0.0
-        frac = min(1.0, (cycle - 1 + within) / max(1, cycles))
-        filled = round(frac * self.WIDTH)
-        bar = "#" * filled + "-" * (self.WIDTH - filled)
-        wall = float(info.get("wall_s", 0.0))
-        speed = f"{t / wall:5.1f}x" if wall > 0 else "   -  "
-        line = f"\r[{bar}] cycle {cycle}/{cycles}  t {t:6.1f} s  {str(info.get('phase', ''))[:14]:<14} {speed}"
-        self.stream.write(line)
-        self.stream.flush()
-        self.shown = True
-
-    def stage(self, info: dict) -> None:
-        """``[#####---] writing animation.gif  34/171``: one line per file being written, at most
-        ~10 times a second, a full bar when the writer does not count its steps."""
-        step, steps = info.get("step"), info.get("steps")
-        now = time.monotonic()
-        counted = isinstance(steps, int) and steps > 0 and isinstance(step, int)
-        if counted and 0 < step < steps and now - self.last_draw < 0.1:
-            return
-        self.last_draw = now
-        frac = min(1.0, step / steps) if counted else 1.0
-        filled = round(frac * self.WIDTH)
-        count = f"  {step}/{steps}" if counted else ""
-        line = f"\r[{'#' * filled}{'-' * (self.WIDTH - filled)}] writing {info['stage']}{count}"
-        self.stream.write(line.ljust(79))
-        self.stream.flush()
-        self.shown = True
-
-    def finish(self) -> None:
-        if self.enabled and self.shown:
-            self.stream.write("\r" + " " * 78 + "\r")
-            self.stream.flush()
-            self.shown = False
 
 
 def _fmt(v, scale: float = 1.0, digits: int = 2) -> str:

@@ -8,12 +8,11 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 from ..errors import UsageError
+from .common import ProgressBar, add_run_options, run_settings
 from .lang import add_plant_arg
-from .common import add_run_options, run_settings
 from .run import (
     add_allow_plant,
     add_overwrite,
@@ -22,48 +21,10 @@ from .run import (
     default_ruleset,
 )
 
-__all__ = ["Progress", "register"]
+__all__ = ["register"]
 
 # RunSpec fields compare declares itself: each column's machine and operators
 _COMPARE_OWN = ("machine", "operator", "operator_seed")
-
-
-class Progress:
-    """A one-line progress bar on stderr (only on a terminal): done, failed, time left."""
-
-    def __init__(self, stream=None, width: int = 28, enabled: bool | None = None):
-        self.stream = stream or sys.stderr
-        self.width = width
-        self.enabled = self.stream.isatty() if enabled is None else enabled
-        self.t0 = time.monotonic()
-        self.start_done: int | None = None
-        self._width_last = 0
-
-    @staticmethod
-    def eta_text(seconds: float | None) -> str:
-        if seconds is None:
-            return "--"
-        s = round(seconds)
-        return f"{s // 3600}h{s % 3600 // 60:02d}m" if s >= 3600 else f"{s // 60}m{s % 60:02d}s"
-
-    def line(self, done: int, failed: int, total: int, now: float | None = None) -> str:
-        now = time.monotonic() if now is None else now
-        if self.start_done is None:
-            self.start_done = done
-            self.t0 = now
-        ran = done - self.start_done
-        eta = (now - self.t0) / ran * (total - done) if ran > 0 else None
-        filled = int(self.width * done / total) if total else self.width
-        bar = "#" * filled + "-" * (self.width - filled)
-        return f"sweep [{bar}] {done}/{total} done, {failed} failed, {self.eta_text(eta)} left"
-
-    def __call__(self, done: int, failed: int, total: int) -> None:
-        text = self.line(done, failed, total)
-        if self.enabled:
-            end = "\n" if done >= total else ""
-            padded, self._width_last = text.ljust(self._width_last), len(text)  # wipe a longer line
-            self.stream.write("\r" + padded + end)
-            self.stream.flush()
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
@@ -86,7 +47,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if args.dry_run:
         return _dry_run(plan, out, plan.fingerprint(ruleset))
-    progress = None if args.quiet else Progress()
+    progress = None if args.quiet else ProgressBar(width=28).runs
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

@@ -56,11 +56,9 @@ class Option:
     requires: tuple[str, ...] = ()
 
 
-def _opt(default: Any = None, *, factory: Any = None, **option: Any) -> Any:
-    meta = {"option": Option(**option)}
-    if factory is not None:
-        return field(default_factory=factory, metadata=meta)
-    return field(default=default, metadata=meta)
+def _o(**option: Any) -> dict[str, Option]:
+    """A field's metadata: its :class:`Option`."""
+    return {"option": Option(**option)}
 
 
 @dataclass(frozen=True)
@@ -78,42 +76,51 @@ class RunSpec:
     its operator ``operator_seed`` is drawn into the params (a param may not be both given and drawn).
     """
 
-    ruleset: str | Path | None = _opt(None, cli="own", placement=True, help="the rule file")
-    plant: str = _opt(factory=default_plant, flag="--plant", cli="own",  # the registry's default plant
-                      help="registered plant name, or a module:attr given with --allow-plant")
-    machine: str | None = _opt(None, flag="--machine", metavar="NAME|FILE",
-                               help="built-in machine or TOML file (default: the plant's)")
-    site: str | None = _opt(None, flag="--site", metavar="NAME|FILE",
-                            help="built-in site or TOML file (default: the plant's)")
-    cycles: int = _opt(1, flag="--cycles", metavar="N", check={"ge": 1}, help="loading cycles to run")
-    params: dict[str, str | float] = _opt(
-        factory=dict, flag="--param", cli="assign", metavar="NAME=VALUE", plan_type=dict[str, Scalar],
-        help="override a ruleset param; a bare number is in the param's written unit (repeatable)")
-    sets: dict[str, Any] = _opt(
-        factory=dict, flag="--set", cli="assign", metavar="PATH=VALUE", plan="set",
-        plan_type=dict[str, Scalar | list[Scalar]],
-        help="override a machine or site field, e.g. engine.inertia_kgm2=3 or site.pile.slope_deg=30")
-    seed: int = _opt(0, flag="--seed", metavar="N", help="random seed handed to the plant")
-    rate: float = _opt(50.0, flag="--rate", metavar="HZ", check={"gt": 0}, plan_type=float | None,
-                       plan_default=None, help="operator rate in Hz")
-    out: str | Path | None = _opt(None, flag="--out", cli="own", placement=True, help="output directory")
-    phase_time_limit: float = _opt(60.0, flag="--phase-limit", metavar="S", check={"gt": 0},
-                                   help="fail when the operator stays in one phase this long, in s")
-    cycle_time_limit: float = _opt(120.0, flag="--time-limit", metavar="S", check={"gt": 0},
-                                   help="fail when the run takes longer than this per requested cycle, in s")
-    plant_options: dict[str, Any] = _opt(factory=dict, cli="own",
-                                         help="keyword arguments of the plant factory (--animate, --fmu ...)")
-    keep_timeseries: bool = _opt(True, flag="--no-timeseries", cli="no", fingerprint=False, study_default=False,
-                                 help="do not write timeseries.parquet")
-    figures: bool = _opt(True, flag="--no-figures", cli="no", fingerprint=False, study_default=False,
-                         help="do not draw figures")
-    trace: bool = _opt(False, flag="--trace", cli="switch",  # record what built each channel
-                       help="record what built each channel in every step (trace.* columns; see ruledsl explain)")
-    operator: str | None = _opt(None, flag="--operator", metavar="PROFILE|FILE",
-                                help="draw the operator's params from a profile: novice, average, expert "
-                                "or a TOML file (rulesets/operators/)")
-    operator_seed: int = _opt(0, flag="--operator-seed", metavar="N", check={"ge": 0}, requires=("operator",),
-                              help="which operator of the profile; the same N draws the same operator")
+    ruleset: str | Path | None = field(default=None, metadata=_o(
+        cli="own", placement=True, help="the rule file"))
+    plant: str = field(default_factory=default_plant, metadata=_o(  # the registry's default plant
+        flag="--plant", cli="own", help="registered plant name, or a module:attr given with --allow-plant"))
+    machine: str | None = field(default=None, metadata=_o(
+        flag="--machine", metavar="NAME|FILE", help="built-in machine or TOML file (default: the plant's)"))
+    site: str | None = field(default=None, metadata=_o(
+        flag="--site", metavar="NAME|FILE", help="built-in site or TOML file (default: the plant's)"))
+    cycles: int = field(default=1, metadata=_o(
+        flag="--cycles", metavar="N", check={"ge": 1}, help="loading cycles to run"))
+    params: dict[str, str | float] = field(default_factory=dict, metadata=_o(
+        flag="--param", cli="assign", metavar="NAME=VALUE", plan_type=dict[str, Scalar],
+        help="override a ruleset param; a bare number is in the param's written unit (repeatable)"))
+    sets: dict[str, Any] = field(default_factory=dict, metadata=_o(
+        flag="--set", cli="assign", metavar="PATH=VALUE", plan="set", plan_type=dict[str, Scalar | list[Scalar]],
+        help="override a machine or site field, e.g. engine.inertia_kgm2=3 or site.pile.slope_deg=30"))
+    seed: int = field(default=0, metadata=_o(
+        flag="--seed", metavar="N", help="random seed handed to the plant"))
+    rate: float = field(default=50.0, metadata=_o(
+        flag="--rate", metavar="HZ", check={"gt": 0}, plan_type=float | None, plan_default=None,
+        help="operator rate in Hz"))
+    out: str | Path | None = field(default=None, metadata=_o(
+        flag="--out", cli="own", placement=True, help="output directory"))
+    phase_time_limit: float = field(default=60.0, metadata=_o(
+        flag="--phase-limit", metavar="S", check={"gt": 0},
+        help="fail when the operator stays in one phase this long, in s"))
+    cycle_time_limit: float = field(default=120.0, metadata=_o(
+        flag="--time-limit", metavar="S", check={"gt": 0},
+        help="fail when the run takes longer than this per requested cycle, in s"))
+    plant_options: dict[str, Any] = field(default_factory=dict, metadata=_o(
+        cli="own", help="keyword arguments of the plant factory (--animate, --fmu ...)"))
+    keep_timeseries: bool = field(default=True, metadata=_o(
+        flag="--no-timeseries", cli="no", fingerprint=False, study_default=False,
+        help="do not write timeseries.parquet"))
+    figures: bool = field(default=True, metadata=_o(
+        flag="--no-figures", cli="no", fingerprint=False, study_default=False, help="do not draw figures"))
+    trace: bool = field(default=False, metadata=_o(  # record what built each channel (ruledsl explain)
+        flag="--trace", cli="switch",
+        help="record what built each channel in every step (trace.* columns; see ruledsl explain)"))
+    operator: str | None = field(default=None, metadata=_o(
+        flag="--operator", metavar="PROFILE|FILE",
+        help="draw the operator's params from a profile: novice, average, expert or a TOML file (rulesets/operators/)"))
+    operator_seed: int = field(default=0, metadata=_o(
+        flag="--operator-seed", metavar="N", check={"ge": 0}, requires=("operator",),
+        help="which operator of the profile; the same N draws the same operator"))
 
     def validate(self) -> None:
         """Raise UsageError for settings no run can have (checked before anything is built)."""

@@ -12,8 +12,9 @@ import pytest
 
 import ruledsl
 from plants.machine import Machine, Site
+from ruledsl.cli.common import ProgressBar, parse_assignments
 from ruledsl.cli.main import main
-from ruledsl.cli.run import ProgressBar, default_ruleset, parse_assignments, result_table, table_kpis
+from ruledsl.cli.run import default_ruleset, result_table, table_kpis
 from ruledsl.errors import CheckError, ConfigError, UsageError
 from ruledsl.run.loop import RunInterrupted
 from ruledsl.run.setup import split_sets
@@ -215,6 +216,20 @@ def test_progress_bar_only_on_a_tty():
     assert line.count("#") == 6  # (0 + 15/30) / 2 of 24 cells
     bar({"done": True})
     assert tty.getvalue().endswith("\r")
+
+
+def test_the_one_bar_also_counts_a_sweeps_runs_on_a_tty_only():
+    quiet = io.StringIO()
+    ProgressBar(quiet).runs(1, 0, 2)
+    assert quiet.getvalue() == ""  # a CI log or a pipe gets nothing
+    tty = io.StringIO()
+    bar = ProgressBar(tty, force=True, width=10)
+    bar.runs(1, 0, 4)
+    bar.runs(4, 1, 4)
+    first, last = tty.getvalue().split("\r")[1:]
+    assert first.startswith("sweep [##--------] 1/4 done, 0 failed")
+    assert last.startswith("sweep [##########] 4/4 done, 1 failed") and last.endswith("\n")
+    assert len(last) >= len(first)  # the line is padded over the one before
 
 
 def test_result_table_truncates_long_runs():

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from ruledsl.cli.run import ProgressBar
+from ruledsl.cli.common import ProgressBar
 from ruledsl.run.loop import RunSpec, run
 from tests.ruledsl.cli.test_cli_run import TOY_RULES
 from tests.toyplant import ToyPlant

@@ -291,9 +291,9 @@ def test_a_journal_cut_short_by_a_kill_is_read_up_to_the_cut(tmp_path):
 
 
 def test_progress_line_counts_runs_and_estimates_the_time_left():
-    from ruledsl.cli.study import Progress
+    from ruledsl.cli.common import ProgressBar
 
-    p = Progress(enabled=False, width=10)
+    p = ProgressBar(enabled=False, width=10)
     assert p.line(2, 0, 10, now=100.0) == "sweep [##--------] 2/10 done, 0 failed, -- left"
     # 3 runs in 30 s since the start: 5 left take 50 s
     assert p.line(5, 1, 10, now=130.0) == "sweep [#####-----] 5/10 done, 1 failed, 0m50s left"
