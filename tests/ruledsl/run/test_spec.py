@@ -20,8 +20,8 @@ from pathlib import Path
 
 import pytest
 
-from ruledsl.cli.main import build_parser
 from ruledsl.cli.lang import fill_default_plant
+from ruledsl.cli.main import build_parser
 from ruledsl.cli.run import run_spec
 from ruledsl.run.spec import RunSpec, option_of, plan_fields, study_defaults
 from ruledsl.studies.compare import compare
