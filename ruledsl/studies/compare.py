@@ -220,7 +220,9 @@ def compare(base: RunSpec | str | os.PathLike | Sequence[str], machines: Sequenc
     is then driven by ``samples`` operators of each (operator seeds ``base.operator_seed`` ...),
     its KPIs are their means, and ``comparison.md`` adds each KPI's spread over them (mean, std,
     P10, P90; :mod:`ruledsl.spread`).  ``figures`` draws the comparison figures; ``run_figures``
-    (default: the same) each run's own.  ``prepare_out(out_dir)`` is called once the machines,
+    (default: the same) each run's own, where ``base.figures`` does too.  The runs keep their time
+    series as ``base.keep_timeseries`` says (default: yes; the plant's comparison figures read
+    them).  ``prepare_out(out_dir)`` is called once the machines,
     the settings and the rule file are checked, before the first run writes anything (the
     command claims the directory there).
     """
