@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 from ..errors import UsageError
+from .common import ProgressBar, add_run_options, run_settings
 from .lang import add_plant_arg
 from .run import (
     add_allow_plant,
@@ -19,48 +19,12 @@ from .run import (
     check_plant_arg,
     default_out,
     default_ruleset,
-    parse_assignments,
 )
 
-__all__ = ["Progress", "register"]
+__all__ = ["register"]
 
-
-class Progress:
-    """A one-line progress bar on stderr (only on a terminal): done, failed, time left."""
-
-    def __init__(self, stream=None, width: int = 28, enabled: bool | None = None):
-        self.stream = stream or sys.stderr
-        self.width = width
-        self.enabled = self.stream.isatty() if enabled is None else enabled
-        self.t0 = time.monotonic()
-        self.start_done: int | None = None
-        self._width_last = 0
-
-    @staticmethod
-    def eta_text(seconds: float | None) -> str:
-        if seconds is None:
-            return "--"
-        s = round(seconds)
-        return f"{s // 3600}h{s % 3600 // 60:02d}m" if s >= 3600 else f"{s // 60}m{s % 60:02d}s"
-
-    def line(self, done: int, failed: int, total: int, now: float | None = None) -> str:
-        now = time.monotonic() if now is None else now
-        if self.start_done is None:
-            self.start_done = done
-            self.t0 = now
-        ran = done - self.start_done
-        eta = (now - self.t0) / ran * (total - done) if ran > 0 else None
-        filled = int(self.width * done / total) if total else self.width
-        bar = "#" * filled + "-" * (self.width - filled)
-        return f"sweep [{bar}] {done}/{total} done, {failed} failed, {self.eta_text(eta)} left"
-
-    def __call__(self, done: int, failed: int, total: int) -> None:
-        text = self.line(done, failed, total)
-        if self.enabled:
-            end = "\n" if done >= total else ""
-            padded, self._width_last = text.ljust(self._width_last), len(text)  # wipe a longer line
-            self.stream.write("\r" + padded + end)
-            self.stream.flush()
+# RunSpec fields compare declares itself: each column's machine and operators
+_COMPARE_OWN = ("machine", "operator", "operator_seed")
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
@@ -83,7 +47,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if args.dry_run:
         return _dry_run(plan, out, plan.fingerprint(ruleset))
-    progress = None if args.quiet else Progress()
+    progress = None if args.quiet else ProgressBar(width=28).runs
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -173,12 +137,15 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else default_out("compare", Path(rulesets[0]).stem)
     dirs = [f"runs/{e.label}" for e in cols]
     log = None if args.quiet else (lambda msg: print(msg, file=sys.stderr))
+    from ..run.spec import RunSpec
+
+    settings = run_settings(args, skip=_COMPARE_OWN)
+    figures = settings.pop("figures", True)  # --no-figures: the comparison's figures and the runs'
+    base = RunSpec(ruleset=rulesets[0], plant=args.plant, operator_seed=args.operator_seed or 0, **settings)
     listing = compare(
-        rulesets, machines, out, plant=args.plant, site=args.site, cycles=args.cycles,
-        params=parse_assignments(args.param or [], "--param"), sets=parse_assignments(args.set or [], "--set"), seed=args.seed,
-        rate=args.rate, figures=not args.no_figures, log=log,
+        base, machines, out, rulesets=rulesets, figures=figures, log=log,
         prepare_out=lambda d: claim_out(d, "compare", args.overwrite, dirs),  # once every setting is checked
-        operators=args.operator or (), samples=args.operators or 1, operator_seed=args.operator_seed or 0,
+        operators=args.operator or (), samples=args.operators or 1,
     )
     print((out / "comparison.md").read_text(encoding="utf-8"))
     print(f"written to {out}")
@@ -201,14 +168,8 @@ def register(sub) -> None:
     p.add_argument("--operators", type=int, metavar="N", help="operators drawn of each profile (default: 1)")
     p.add_argument("--operator-seed", type=int, metavar="S", help="the first operator seed (default: 0)")
     add_plant_arg(p, "registered plant name, or a module:attr given with --allow-plant", None)
-    p.add_argument("--site", metavar="NAME|FILE", help="the work site (default: the plant's default)")
-    p.add_argument("--cycles", type=int, default=1, help="loading cycles per run (default: 1)")
-    p.add_argument("--param", action="append", metavar="NAME=VALUE", help="override a ruleset param")
-    p.add_argument("--set", action="append", metavar="PATH=VALUE", help="override a machine/site field on every machine")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--rate", type=float, help="operator rate in Hz (default: the runner's, 50)")
+    add_run_options(p, skip=_COMPARE_OWN)  # one per RunSpec field: --site, --cycles, --param, --set ...
     p.add_argument("--out", metavar="DIR", help="output directory (default: runs/compare-<ruleset>-<time>)")
-    p.add_argument("--no-figures", action="store_true", help="write the tables only")
     p.add_argument("--quiet", action="store_true")
     add_allow_plant(p)
     add_overwrite(p)

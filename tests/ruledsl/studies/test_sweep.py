@@ -291,9 +291,9 @@ def test_a_journal_cut_short_by_a_kill_is_read_up_to_the_cut(tmp_path):
 
 
 def test_progress_line_counts_runs_and_estimates_the_time_left():
-    from ruledsl.cli.study import Progress
+    from ruledsl.cli.common import ProgressBar
 
-    p = Progress(enabled=False, width=10)
+    p = ProgressBar(enabled=False, width=10)
     assert p.line(2, 0, 10, now=100.0) == "sweep [##--------] 2/10 done, 0 failed, -- left"
     # 3 runs in 30 s since the start: 5 left take 50 s
     assert p.line(5, 1, 10, now=130.0) == "sweep [#####-----] 5/10 done, 1 failed, 0m50s left"
@@ -459,11 +459,11 @@ def test_a_worker_uses_its_shipped_copy_only_where_its_own_file_is_missing_or_di
     copy.parent.mkdir(parents=True, exist_ok=True)
     copy.write_bytes(rules.read_bytes())
     task = replace(task, shared={str(rules): digest})
-    assert _localise(task).ruleset == str(rules)  # the worker's own file is the same: use it
+    assert _localise(task).spec.ruleset == str(rules)  # the worker's own file is the same: use it
     rules.write_text(rules.read_text() + "\n# edited on the worker's disk\n")
-    assert _localise(task).ruleset == str(copy)  # different here: the client's version wins
+    assert _localise(task).spec.ruleset == str(copy)  # different here: the client's version wins
     rules.unlink()
-    assert _localise(task).ruleset == str(copy)  # missing here
+    assert _localise(task).spec.ruleset == str(copy)  # missing here
 
 
 def test_dry_run_lists_the_runs_and_what_is_already_done(tmp_path, capsys):
