@@ -29,14 +29,7 @@ def summarise(rec, st: Any, spec: Any, pspec, compiled, machine, site, params, w
 
     rate = float(spec.rate)
     df = rec.frame()
-    kpis, kpi_error = None, None
-    try:
-        kpis = pspec.resolve("kpis")
-    except Exception as exc:  # noqa: BLE001 - the plant's report module is missing or broken
-        from ..errors import environment_error
-
-        kpi_error = f"cannot load KPIs {pspec.kpis!r}: {type(exc).__name__}: {exc}"
-        st.environment = st.environment or environment_error(exc)
+    kpis, kpi_error = pspec.kpis, None  # a callable (PlantSpec refuses anything else) or None
     cycles = []
     for c in st.cycles:
         n_rows = sum(c.counts.values())
@@ -55,7 +48,10 @@ def summarise(rec, st: Any, spec: Any, pspec, compiled, machine, site, params, w
                 for key, v in dict(extra).items():
                     entry.setdefault(key, v)
             except Exception as exc:  # noqa: BLE001 - a KPI bug must not lose the run
+                from ..errors import environment_error
+
                 kpi_error = f"KPIs of cycle {c.number}: {type(exc).__name__}: {exc}"
+                st.environment = st.environment or environment_error(exc)  # a lazy hook's import failed
         cycles.append(entry)
     done = [c for c in cycles if c["completed"]]
     summary: dict[str, Any] = {
