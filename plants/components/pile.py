@@ -111,6 +111,7 @@ class PileModel:
     n_gamma: Table  # over rho [rad]
     n_c: Table
     n_q: Table
+    fail_angle: Table  # the failure plane's angle b to the face, over rho [rad]
 
     @classmethod
     def from_models(cls, pile, bucket) -> PileModel:
@@ -118,11 +119,12 @@ class PileModel:
         phi = pile.internal_friction_deg * DEG
         delta = pile.wall_friction_deg * DEG
         rhos = [r * DEG for r in range(10, 91, 5)]
-        ng, nc, nq = [], [], []
+        ng, nc, nq, bs = [], [], [], []
         for r in rhos:
-            a, c, _ = fee_factors(r, phi, delta)
+            a, c, b = fee_factors(r, phi, delta)
             ng.append(a)
             nc.append(c)
+            bs.append(b)
             nq.append(2.0 * a)  # N_q = 2 N_gamma in McKyes' form (same failure plane)
         section = BucketSection.from_model(bucket, pile.slope_deg - pile.carried_repose_drop_deg)
         buried = BucketSection.from_model(bucket, pile.internal_friction_deg)
@@ -143,6 +145,7 @@ class PileModel:
             n_gamma=Table(tuple(rhos), tuple(ng)),
             n_c=Table(tuple(rhos), tuple(nc)),
             n_q=Table(tuple(rhos), tuple(nq)),
+            fail_angle=Table(tuple(rhos), tuple(bs)),
         )
 
     # ------------------------------------------------------------------ geometry
@@ -178,15 +181,40 @@ class PileModel:
             return 0.0
         return self.density * G * extra / (self.width * self.bucket.opening)
 
-    def cutting_force(self, d: float, beta: float, q: float = 0.0, *, rho: float | None = None) -> float:
+    def cutting_force(self, d: float, beta: float, q: float = 0.0, *, rho: float | None = None,
+                      share: float = 1.0) -> float:
         """The FEE force F [N] at cut depth ``d``, bottom angle ``beta`` and surcharge ``q``
-        (``rho``: the rake of ``beta``, when the caller has it)."""
+        (``rho``: the rake of ``beta``, when the caller has it; ``share``: the part of the failure
+        wedge the pile holds, :meth:`wedge_share`, which scales the wedge's weight term)."""
         if d <= 0.0:
             return 0.0
         if rho is None:
             rho = self.rake(beta)
-        return self.width * d * (self.density * G * d * self.n_gamma(rho) + self.cohesion * self.n_c(rho)
+        return self.width * d * (self.density * G * d * self.n_gamma(rho) * share + self.cohesion * self.n_c(rho)
                                  + q * self.n_q(rho))
+
+    def wedge_share(self, d: float, rho: float, edge_y: float) -> float:
+        """The part of the FEE's failure wedge that lies in the pile, for an edge at height ``edge_y``
+        and depth ``d`` below the face (rake ``rho``).
+
+        In the face's frame the wedge is the triangle between the bucket bottom (rake rho), the face
+        and the failure plane at b to the face; its cross-section is h^2 (cot rho + cot b) / 2 with
+        h = d cos(epsilon) the depth normal to the face, and the failure plane, rising at epsilon + b
+        from the horizontal, meets the face h sin(epsilon + b) / sin(b) above the edge.  Where that is
+        above the crest H, the pile's flat top cuts off the triangle between the face, the failure
+        plane and the level H: (y_W - H)^2 sin(b) / (2 sin(epsilon) sin(epsilon + b)).
+        """
+        if d <= 0.0:
+            return 0.0
+        b = self.fail_angle(rho)
+        eps = self.slope
+        h = d * math.cos(eps)
+        over = edge_y + h * math.sin(eps + b) / math.sin(b) - self.height
+        if over <= 0.0:
+            return 1.0
+        whole = 0.5 * h * h * (1.0 / math.tan(rho) + 1.0 / math.tan(b))
+        cut = 0.5 * over * over * math.sin(b) / (math.sin(eps) * math.sin(eps + b))
+        return 1.0 - cut / whole
 
     def opening(self, beta: float, cos_beta: float, sin_beta: float) -> tuple[float, float, float]:
         """(horizontal span, vertical extent, in-pile capacity) of the opening at bottom angle
@@ -195,17 +223,21 @@ class PileModel:
         b = self.bucket
         return b.open_span(beta), max(cos_beta * b.height - sin_beta * b.depth, 0.0), self.in_pile_cap(beta)
 
-    def strengths(self, d: float, beta: float, volume: float, *, opening=None) -> tuple[float, float, float]:
+    def strengths(self, d: float, beta: float, volume: float, *, opening=None,
+                  edge_y: float | None = None) -> tuple[float, float, float]:
         """(horizontal strength [N], ratio of the vertical to the horizontal cutting part, uplift strength [N]).
 
         The horizontal strength is F sin(rho+delta) + tan(delta) m_load g; pushing it presses the
-        bucket down by cot(rho+delta) times its cutting part.  ``opening``: :meth:`opening` at ``beta``.
+        bucket down by cot(rho+delta) times its cutting part.  ``opening``: :meth:`opening` at ``beta``;
+        ``edge_y``: the edge's height, for the wedge the crest cuts off (:meth:`wedge_share`; without it
+        the wedge is whole).
         """
         if d <= 0.0:
             return 0.0, 0.0, 0.0
         rho = self.rake(beta)
         srd, crd = math.sin(rho + self.delta), math.cos(rho + self.delta)
-        cut = self.cutting_force(d, beta, self.surcharge(volume, beta), rho=rho) * srd
+        share = 1.0 if edge_y is None else self.wedge_share(d, rho, edge_y)
+        cut = self.cutting_force(d, beta, self.surcharge(volume, beta), rho=rho, share=share) * srd
         fric = self.tan_delta * self.density * max(volume, 0.0) * G * smoothstep(d, 0.0, 0.1)
         h = cut + fric
         ratio = (cut / h) * crd / srd if h > 0.0 else 0.0

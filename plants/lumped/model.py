@@ -176,7 +176,7 @@ def derivatives(p: LumpedParams, x: list[float], u: tuple, want_aux: bool = Fals
     # algebraic loop; a state above the (shrinking) strength falls back to it.  ``opening``: the
     # bucket's tables at this angle, looked up once for the strengths, intake, depletion and spill.
     opening = pile.opening(beta, pose[9], pose[10]) if depth > 0.0 else None
-    s_h, v_ratio, s_u = pile.strengths(depth, beta, vol, opening=opening) if opening else (0.0, 0.0, 0.0)
+    s_h, v_ratio, s_u = pile.strengths(depth, beta, vol, opening=opening, edge_y=ey) if opening else (0.0, 0.0, 0.0)
     f_x = max(fh, 0.0)
     f_x = min(f_x, s_h)
     f_up = max(fu, 0.0)

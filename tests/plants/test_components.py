@@ -329,6 +329,57 @@ def test_fee_force_at_a_given_depth_and_rake():
     assert pile.cutting_force(d, 0.0, q) == pytest.approx(f + 2.9 * d * q * 2 * ng_min, rel=5e-3)
 
 
+def _shoelace(pts):
+    return 0.5 * abs(sum(x0 * y1 - x1 * y0 for (x0, y0), (x1, y1) in zip(pts, pts[1:] + pts[:1])))
+
+
+def _meet(p, a, q, b):
+    """Where the line through p at angle a meets the line through q at angle b."""
+    (px, py), (qx, qy) = p, q
+    ca, sa, cb, sb = math.cos(a), math.sin(a), math.cos(b), math.sin(b)
+    t = ((qx - px) * sb - (qy - py) * cb) / (ca * sb - sa * cb)
+    return px + t * ca, py + t * sa
+
+
+def test_the_crest_cuts_the_failure_wedge_by_hand():
+    """The FEE's wedge in front of an edge 0.6 m below a 36 deg face, drawn point by point: on a 2 m
+    pile the flat top cuts off its upper corner, on a 4 m pile it is whole."""
+    eps, phi, delta, rho = 36 * DEG, 38 * DEG, 25 * DEG, 20 * DEG
+    # the failure plane: the least N_gamma, found here to 1e-6 rad (the plant: on a 1/4 deg grid)
+    from scipy.optimize import minimize_scalar
+
+    def n_gamma(b):
+        den = math.cos(rho + delta) + math.sin(rho + delta) / math.tan(b + phi)
+        return (1 / math.tan(rho) + 1 / math.tan(b)) / (2 * den)
+
+    b_min = minimize_scalar(n_gamma, bounds=(1 * DEG, 60 * DEG), method="bounded", options={"xatol": 1e-6}).x
+    low = PileModel.from_models(Site(pile={"height_m": 2.0}).pile, M.bucket)
+    b = low.fail_angle(rho)
+    assert abs(b - b_min) <= 0.125 * DEG
+    # edge E, the (depleted) surface 0.6 m above it on a face at 36 deg; the bucket bottom leaves E
+    # backwards at rho to the face, the failure plane forwards at b to it
+    d, E = 0.6, (2.7, 1.3)
+    S = (2.7, 1.9)
+    B = _meet(E, math.pi + eps - rho, S, eps)
+    W = _meet(E, eps + b, S, eps)
+    whole = _shoelace([E, B, W])
+    h = d * math.cos(eps)
+    assert whole == pytest.approx(0.5 * h * h * (1 / math.tan(rho) + 1 / math.tan(b)), rel=1e-9)
+    assert W[1] > 2.0  # the failure plane meets the face above a 2 m crest
+    C = _meet(S, eps, (0.0, 2.0), 0.0)  # the crest
+    W2 = _meet(E, eps + b, (0.0, 2.0), 0.0)  # the failure plane meets the flat top
+    kept = _shoelace([E, B, C, W2])
+    assert low.wedge_share(d, rho, E[1]) == pytest.approx(kept / whole, rel=1e-9)
+    assert 0.5 < kept / whole < 1.0
+    high = PileModel.from_models(Site(pile={"height_m": 4.0}).pile, M.bucket)
+    assert high.wedge_share(d, rho, E[1]) == 1.0
+    # the wedge's weight term of the resistance carries the share (no cohesion, empty bucket)
+    beta = eps - rho
+    h_low, h_high = low.strengths(d, beta, 0.0, edge_y=E[1])[0], high.strengths(d, beta, 0.0, edge_y=E[1])[0]
+    assert h_low == pytest.approx(h_high * low.wedge_share(d, low.rake(beta), E[1]), rel=1e-12)
+    assert h_high == high.strengths(d, beta, 0.0)[0]
+
+
 def test_pile_resistance_is_passive_and_mobilised_by_the_edge_motion():
     pile = PileModel.from_models(Site().pile, M.bucket)
     x_m = Site().pile.mobilisation_length_m
