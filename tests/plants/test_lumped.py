@@ -111,11 +111,21 @@ def test_scripted_cycle_lands_in_the_sheet_bands(cycle):
     assert max(r.telemetry["power_engine"] for r in in_fill) >= 0.9 * m.engine.rated_power_W
     stall_rpm = [r.signals["engine_speed"] / RPM for r in in_fill if r.telemetry["power_engine"] > 150e3]
     # By hand: converter stalled and pump at relief take (n/76)^2 + 25 MPa x 128 cm^3 / (2 pi 0.9) N m,
-    # which meets the full-load curve at about 1610 rpm (1009 against 1020 N m at 1600 rpm); the engine's
-    # 0.1 s torque lag lets it dip below that for a moment as the load comes on, and it climbs back
-    # up its full-load curve above 150 kW from the bottom of the dip: by at most 15 % (measured: the
-    # lowest is 1429 rpm, 0.89 x, with the levers from the pins; 1450 rpm, 0.90 x, with constant ones).
-    assert stall_rpm and 0.85 * 1610 <= min(stall_rpm) and max(stall_rpm) <= 1950
+    # which meets the full-load curve at about 1610 rpm (1009 against 1020 N m at 1600 rpm).  Below that
+    # stall point the engine gives 150 kW only while it climbs back up its full-load curve from a dip at
+    # lower power (the script's pedal lifts on slip and comes back), and no lower than where that curve
+    # gives 150 kW: 1373 rpm (1043 N m, between 1000 N m at 1200 rpm and 1050 at 1400 rpm), 0.853 x 1610.
+    eng = EngineModel.from_model(m.engine)
+    lo, hi = 1200 * RPM, 1600 * RPM
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if eng.full_load(mid) * mid < 150e3 else (lo, mid)
+    assert hi / RPM == pytest.approx(1373.0, abs=0.5)
+    assert stall_rpm and hi / RPM <= min(stall_rpm) and max(stall_rpm) <= 1950
+    # The dip itself is bounded by the anti-stall: at 0.9 x low idle (675 rpm) the pump may take at most
+    # (675 - 650) / (1100 - 650) of its 566 N m, 31 N m, and the stalled converter (675/76)^2 = 79 N m,
+    # against the 560 N m the engine gives there: no load of the fill can hold it that low.
+    assert min(r.signals["engine_speed"] for r in in_fill) >= 0.9 * m.engine.low_idle_rpm * RPM
     fuel_g = res[-1].info["fuel_kg"] * 1e3
     assert 70 <= fuel_g <= 130
     share = res[-1].info["energy_hydraulics_J"] / res[-1].info["energy_engine_J"]
