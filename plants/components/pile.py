@@ -19,7 +19,10 @@ material the bucket holds above its strike plane that presses on the failure wed
 in the pile pushes its heap ahead).  d is not limited to the bucket's height: a bucket buried deeper
 than its opening pushes the whole face above it.  The horizontal part F sin(rho+delta) plus the
 wall friction of the load, tan(delta) m_load g, is the resistance to the edge moving *into* the pile;
-the vertical part F cos(rho+delta) presses the bucket down.
+the vertical part F cos(rho+delta) presses the bucket down.  The wedge (between the bucket bottom, the
+face and the failure plane) is whole only while the failure plane meets the face below the crest;
+above it the pile's flat top cuts off a corner, and the weight term shrinks with the wedge's area
+(:meth:`PileModel.wedge_share`).
 
 **Uplift** (what a rising bucket lifts): the column of material above the bucket's opening, its
 weight gamma g w s z (s the opening's horizontal span, z the depth of the opening's middle below the
