@@ -115,6 +115,9 @@ class PileModel:
     n_c: Table
     n_q: Table
     fail_angle: Table  # the failure plane's angle b to the face, over rho [rad]
+    wedge_reach: Table  # cos(eps) sin(eps + b) / sin(b): the wedge's top above the edge per metre of depth
+    wedge_whole: Table  # cos(eps)^2 (cot rho + cot b) / 2: the wedge's cross-section per depth squared
+    wedge_corner: Table  # sin(b) / (2 sin(eps) sin(eps + b)): the corner above the crest per height squared
 
     @classmethod
     def from_models(cls, pile, bucket) -> PileModel:
@@ -149,6 +152,10 @@ class PileModel:
             n_c=Table(tuple(rhos), tuple(nc)),
             n_q=Table(tuple(rhos), tuple(nq)),
             fail_angle=Table(tuple(rhos), tuple(bs)),
+            wedge_reach=Table(tuple(rhos), tuple(math.cos(eps) * math.sin(eps + b) / math.sin(b) for b in bs)),
+            wedge_whole=Table(tuple(rhos), tuple(0.5 * math.cos(eps) ** 2 * (1.0 / math.tan(r) + 1.0 / math.tan(b))
+                                                 for r, b in zip(rhos, bs))),
+            wedge_corner=Table(tuple(rhos), tuple(0.5 * math.sin(b) / (math.sin(eps) * math.sin(eps + b)) for b in bs)),
         )
 
     # ------------------------------------------------------------------ geometry
@@ -205,19 +212,15 @@ class PileModel:
         h = d cos(epsilon) the depth normal to the face, and the failure plane, rising at epsilon + b
         from the horizontal, meets the face h sin(epsilon + b) / sin(b) above the edge.  Where that is
         above the crest H, the pile's flat top cuts off the triangle between the face, the failure
-        plane and the level H: (y_W - H)^2 sin(b) / (2 sin(epsilon) sin(epsilon + b)).
+        plane and the level H: (y_W - H)^2 sin(b) / (2 sin(epsilon) sin(epsilon + b)).  The three
+        factors of rho are tabulated with the FEE's (every 5 deg of rake).
         """
         if d <= 0.0:
             return 0.0
-        b = self.fail_angle(rho)
-        eps = self.slope
-        h = d * math.cos(eps)
-        over = edge_y + h * math.sin(eps + b) / math.sin(b) - self.height
+        over = edge_y + d * self.wedge_reach(rho) - self.height
         if over <= 0.0:
             return 1.0
-        whole = 0.5 * h * h * (1.0 / math.tan(rho) + 1.0 / math.tan(b))
-        cut = 0.5 * over * over * math.sin(b) / (math.sin(eps) * math.sin(eps + b))
-        return 1.0 - cut / whole
+        return 1.0 - self.wedge_corner(rho) * over * over / (self.wedge_whole(rho) * d * d)
 
     def opening(self, beta: float, cos_beta: float, sin_beta: float) -> tuple[float, float, float]:
         """(horizontal span, vertical extent, in-pile capacity) of the opening at bottom angle
