@@ -19,7 +19,10 @@ material the bucket holds above its strike plane that presses on the failure wed
 in the pile pushes its heap ahead).  d is not limited to the bucket's height: a bucket buried deeper
 than its opening pushes the whole face above it.  The horizontal part F sin(rho+delta) plus the
 wall friction of the load, tan(delta) m_load g, is the resistance to the edge moving *into* the pile;
-the vertical part F cos(rho+delta) presses the bucket down.
+the vertical part F cos(rho+delta) presses the bucket down.  The wedge (between the bucket bottom, the
+face and the failure plane) is whole only while the failure plane meets the face below the crest;
+above it the pile's flat top cuts off a corner, and the weight term shrinks with the wedge's area
+(:meth:`PileModel.wedge_share`).
 
 **Uplift** (what a rising bucket lifts): the column of material above the bucket's opening, its
 weight gamma g w s z (s the opening's horizontal span, z the depth of the opening's middle below the
@@ -111,6 +114,10 @@ class PileModel:
     n_gamma: Table  # over rho [rad]
     n_c: Table
     n_q: Table
+    fail_angle: Table  # the failure plane's angle b to the face, over rho [rad]
+    wedge_reach: Table  # cos(eps) sin(eps + b) / sin(b): the wedge's top above the edge per metre of depth
+    wedge_whole: Table  # cos(eps)^2 (cot rho + cot b) / 2: the wedge's cross-section per depth squared
+    wedge_corner: Table  # sin(b) / (2 sin(eps) sin(eps + b)): the corner above the crest per height squared
 
     @classmethod
     def from_models(cls, pile, bucket) -> PileModel:
@@ -118,11 +125,12 @@ class PileModel:
         phi = pile.internal_friction_deg * DEG
         delta = pile.wall_friction_deg * DEG
         rhos = [r * DEG for r in range(10, 91, 5)]
-        ng, nc, nq = [], [], []
+        ng, nc, nq, bs = [], [], [], []
         for r in rhos:
-            a, c, _ = fee_factors(r, phi, delta)
+            a, c, b = fee_factors(r, phi, delta)
             ng.append(a)
             nc.append(c)
+            bs.append(b)
             nq.append(2.0 * a)  # N_q = 2 N_gamma in McKyes' form (same failure plane)
         section = BucketSection.from_model(bucket, pile.slope_deg - pile.carried_repose_drop_deg)
         buried = BucketSection.from_model(bucket, pile.internal_friction_deg)
@@ -143,6 +151,11 @@ class PileModel:
             n_gamma=Table(tuple(rhos), tuple(ng)),
             n_c=Table(tuple(rhos), tuple(nc)),
             n_q=Table(tuple(rhos), tuple(nq)),
+            fail_angle=Table(tuple(rhos), tuple(bs)),
+            wedge_reach=Table(tuple(rhos), tuple(math.cos(eps) * math.sin(eps + b) / math.sin(b) for b in bs)),
+            wedge_whole=Table(tuple(rhos), tuple(0.5 * math.cos(eps) ** 2 * (1.0 / math.tan(r) + 1.0 / math.tan(b))
+                                                 for r, b in zip(rhos, bs))),
+            wedge_corner=Table(tuple(rhos), tuple(0.5 * math.sin(b) / (math.sin(eps) * math.sin(eps + b)) for b in bs)),
         )
 
     # ------------------------------------------------------------------ geometry
@@ -178,15 +191,36 @@ class PileModel:
             return 0.0
         return self.density * G * extra / (self.width * self.bucket.opening)
 
-    def cutting_force(self, d: float, beta: float, q: float = 0.0, *, rho: float | None = None) -> float:
+    def cutting_force(self, d: float, beta: float, q: float = 0.0, *, rho: float | None = None,
+                      share: float = 1.0) -> float:
         """The FEE force F [N] at cut depth ``d``, bottom angle ``beta`` and surcharge ``q``
-        (``rho``: the rake of ``beta``, when the caller has it)."""
+        (``rho``: the rake of ``beta``, when the caller has it; ``share``: the part of the failure
+        wedge the pile holds, :meth:`wedge_share`, which scales the wedge's weight term)."""
         if d <= 0.0:
             return 0.0
         if rho is None:
             rho = self.rake(beta)
-        return self.width * d * (self.density * G * d * self.n_gamma(rho) + self.cohesion * self.n_c(rho)
+        return self.width * d * (self.density * G * d * self.n_gamma(rho) * share + self.cohesion * self.n_c(rho)
                                  + q * self.n_q(rho))
+
+    def wedge_share(self, d: float, rho: float, edge_y: float) -> float:
+        """The part of the FEE's failure wedge that lies in the pile, for an edge at height ``edge_y``
+        and depth ``d`` below the face (rake ``rho``).
+
+        In the face's frame the wedge is the triangle between the bucket bottom (rake rho), the face
+        and the failure plane at b to the face; its cross-section is h^2 (cot rho + cot b) / 2 with
+        h = d cos(epsilon) the depth normal to the face, and the failure plane, rising at epsilon + b
+        from the horizontal, meets the face h sin(epsilon + b) / sin(b) above the edge.  Where that is
+        above the crest H, the pile's flat top cuts off the triangle between the face, the failure
+        plane and the level H: (y_W - H)^2 sin(b) / (2 sin(epsilon) sin(epsilon + b)).  The three
+        factors of rho are tabulated with the FEE's (every 5 deg of rake).
+        """
+        if d <= 0.0:
+            return 0.0
+        over = edge_y + d * self.wedge_reach(rho) - self.height
+        if over <= 0.0:
+            return 1.0
+        return 1.0 - self.wedge_corner(rho) * over * over / (self.wedge_whole(rho) * d * d)
 
     def opening(self, beta: float, cos_beta: float, sin_beta: float) -> tuple[float, float, float]:
         """(horizontal span, vertical extent, in-pile capacity) of the opening at bottom angle
@@ -195,17 +229,21 @@ class PileModel:
         b = self.bucket
         return b.open_span(beta), max(cos_beta * b.height - sin_beta * b.depth, 0.0), self.in_pile_cap(beta)
 
-    def strengths(self, d: float, beta: float, volume: float, *, opening=None) -> tuple[float, float, float]:
+    def strengths(self, d: float, beta: float, volume: float, *, opening=None,
+                  edge_y: float | None = None) -> tuple[float, float, float]:
         """(horizontal strength [N], ratio of the vertical to the horizontal cutting part, uplift strength [N]).
 
         The horizontal strength is F sin(rho+delta) + tan(delta) m_load g; pushing it presses the
-        bucket down by cot(rho+delta) times its cutting part.  ``opening``: :meth:`opening` at ``beta``.
+        bucket down by cot(rho+delta) times its cutting part.  ``opening``: :meth:`opening` at ``beta``;
+        ``edge_y``: the edge's height, for the wedge the crest cuts off (:meth:`wedge_share`; without it
+        the wedge is whole).
         """
         if d <= 0.0:
             return 0.0, 0.0, 0.0
         rho = self.rake(beta)
         srd, crd = math.sin(rho + self.delta), math.cos(rho + self.delta)
-        cut = self.cutting_force(d, beta, self.surcharge(volume, beta), rho=rho) * srd
+        share = 1.0 if edge_y is None else self.wedge_share(d, rho, edge_y)
+        cut = self.cutting_force(d, beta, self.surcharge(volume, beta), rho=rho, share=share) * srd
         fric = self.tan_delta * self.density * max(volume, 0.0) * G * smoothstep(d, 0.0, 0.1)
         h = cut + fric
         ratio = (cut / h) * crd / srd if h > 0.0 else 0.0
