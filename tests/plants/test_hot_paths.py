@@ -97,7 +97,8 @@ def test_the_right_hand_sides_written_out_linkage_is_the_linkages_methods_exactl
                 if aux.depth > 0.0:
                     seen_in_pile += 1
                     s_h, v_ratio, s_u = pile.strengths(aux.depth, pose[0], vol,
-                                                       opening=pile.opening(pose[0], pose[9], pose[10]))
+                                                       opening=pile.opening(pose[0], pose[9], pose[10]),
+                                                       edge_y=pose[4])
                 else:
                     s_h = v_ratio = s_u = 0.0
                 f_x, f_up = min(max(fh, 0.0), s_h), min(max(fu, 0.0), s_u)
