@@ -303,7 +303,9 @@ def test_progress_line_counts_runs_and_estimates_the_time_left():
 def test_an_interrupted_sweep_keeps_what_finished_and_resumes(tmp_path, sig):
     rules = write_rules(tmp_path)
     plan_file = tmp_path / "plan.toml"
-    plan_file.write_text(plan_text('[set]\n"machine.slow_reset_s" = 0.2\n[grid]\n'
+    # 1 s a run, 2 workers: the 9 runs after the third take >= 4.5 s, time enough to land the kill
+    # on a loaded machine (at 0.2 s a run, all 12 finished first there)
+    plan_file.write_text(plan_text('[set]\n"machine.slow_reset_s" = 1.0\n[grid]\n'
                                    '"param.push" = [0.5, 0.6, 0.7, 0.8, 0.9, 1.0]\n"set.site.goal_m" = [1.0, 2.0]\n'))
     out = tmp_path / "out"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
