@@ -232,6 +232,50 @@ def step_cost(grains: int, kind: str, *, seed: int = 0, radius: float = 0.05, sp
     return 1e3 * (time.process_time() - c0) / steps
 
 
+def _pair(kind):
+    """An argparse type: ``LO,HI`` of ``kind`` with LO <= HI."""
+    import argparse
+
+    def parse(text: str):
+        try:
+            lo, hi = (kind(x) for x in text.split(","))
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected LO,HI, got {text!r}") from None
+        if not 0 < lo <= hi:
+            raise argparse.ArgumentTypeError(f"expected 0 < LO <= HI, got {text!r}")
+        return lo, hi
+
+    return parse
+
+
+def _positive(kind):
+    """An argparse type: a number of ``kind`` greater than 0."""
+    import argparse
+
+    def parse(text: str):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        if not v > 0:
+            raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
+        return v
+
+    return parse
+
+
+def _floats(text: str) -> list[float]:
+    import argparse
+
+    try:
+        out = [float(x) for x in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
+    if any(not (0 <= f <= 10) for f in out):
+        raise argparse.ArgumentTypeError(f"frictions must be in [0, 10], got {text!r}")
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     """``repose``: the angle table against friction; ``speed``: step cost of discs against grains."""
     import argparse
@@ -239,22 +283,27 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m plants.planar.material", description=main.__doc__)
     sub = ap.add_subparsers(dest="cmd", required=True)
     a = sub.add_parser("repose", help="pour heaps and print the angle of repose against friction")
-    a.add_argument("--friction", default="0.2,0.4,0.6,0.8,1.2", help="comma-separated frictions")
-    a.add_argument("--seeds", type=int, default=3)
-    a.add_argument("--grains", type=int, default=900)
-    a.add_argument("--base", type=float, default=4.0, help="width of the fixed base, m")
+    a.add_argument("--friction", type=_floats, default="0.2,0.4,0.6,0.8,1.2", help="comma-separated frictions")
+    a.add_argument("--seeds", type=_positive(int), default=3)
+    a.add_argument("--grains", type=_positive(int), default=900)
+    a.add_argument("--base", type=_positive(float), default=4.0, help="width of the fixed base, m")
+    a.add_argument("--verts", type=_pair(int), default=VERTS, help="vertices per grain, LO,HI (at least 3)")
+    a.add_argument("--aspect", type=_pair(float), default=ASPECT, help="aspect ratio drawn per grain, LO,HI")
     b = sub.add_parser("speed", help="CPU ms per physics step: discs against grains")
-    b.add_argument("--grains", type=int, default=2000)
+    b.add_argument("--grains", type=_positive(int), default=2000)
     args = ap.parse_args(argv)
     if args.cmd == "speed":
         for kind in ("disc", "rdisc", "poly"):
             print(f"{kind:>5} {args.grains} grains: {step_cost(args.grains, kind):.2f} ms per step", flush=True)
         return 0
+    verts, aspect = args.verts, args.aspect
+    if verts[0] < 3:
+        ap.error(f"--verts: a polygon has at least 3 vertices, got {verts[0]}")
     print(f"{'friction':>8} {'seed':>4} {'left':>6} {'right':>6} {'height':>6} {'h deg':>6} {'kept':>5}")
-    for f in (float(x) for x in args.friction.split(",")):
+    for f in args.friction:
         angles, hdeg = [], []
         for seed in range(args.seeds):
-            r = repose(f, grains=args.grains, base=args.base, seed=seed)
+            r = repose(f, grains=args.grains, base=args.base, seed=seed, verts=verts, aspect=aspect)
             angles += [r.left_deg, r.right_deg]
             hdeg.append(r.height_deg)
             print(f"{f:8.2f} {seed:4d} {r.left_deg:6.1f} {r.right_deg:6.1f} {r.height:6.2f} {r.height_deg:6.1f} "

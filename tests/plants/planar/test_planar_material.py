@@ -15,7 +15,16 @@ import numpy as np
 import pymunk
 import pytest
 
-from plants.planar.material import ASPECT, ROUNDING, VERTS, face_angles, grain_vertices, make_grain, repose
+from plants.planar.material import (
+    ASPECT,
+    ROUNDING,
+    VERTS,
+    face_angles,
+    grain_vertices,
+    main,
+    make_grain,
+    repose,
+)
 
 
 def _area(verts, rr):
@@ -104,3 +113,13 @@ def test_frictionless_grains_pour_flatter_than_rough_ones():
     rough = repose(0.8, grains=200, base=2.0, seed=0)
     assert smooth.height < rough.height
     assert smooth.kept < rough.kept
+
+
+@pytest.mark.parametrize("argv", [["repose", "--verts", "2,4"], ["repose", "--aspect", "2,1"],
+                                  ["repose", "--friction", "a"], ["repose", "--seeds", "0"],
+                                  ["speed", "--grains", "x"], ["nonsense"]])
+def test_the_calibration_command_rejects_wrong_usage_with_exit_2(argv, capsys):
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    assert e.value.code == 2
+    assert "error:" in capsys.readouterr().err
