@@ -98,10 +98,11 @@ class Repose:
         return math.degrees(math.atan(self.height / (0.5 * self.base)))
 
 
-def _space(dt_iterations: int, slop: float) -> pymunk.Space:
+def _space(iterations: int, slop: float) -> pymunk.Space:
+    """A space with the plant's settings (``plants.planar.world``): the non-threaded solver."""
     sp = pymunk.Space(threaded=False)
     sp.gravity = (0.0, -9.81)
-    sp.iterations = int(dt_iterations)
+    sp.iterations = int(iterations)
     sp.collision_slop = float(slop)
     return sp
 
@@ -182,9 +183,12 @@ def repose(friction: float, *, grains: int = 600, base: float = 3.0, seed: int =
     for j in range(round(settle_max_s / dt)):
         sp.step(dt)
         k += 1
-        if j % 24 == 0 and j >= 240 and max(b.velocity.length for b in bodies if b.position.y > -0.5) < 0.02:
+        if j % 24 == 0 and j >= 240 and max((b.velocity.length for b in bodies if b.position.y > -0.5),
+                                            default=0.0) < 0.02:
             break
     on = [(b.position.x, c.cache_bb().top) for b, c in zip(bodies, shapes) if b.position.y > 0.0]
+    if not on:  # everything ran off the base
+        return Repose(float("nan"), float("nan"), 0.0, 0, k * dt, base)
     xy = np.array(on)
     left, right, h = face_angles(xy[:, 0], xy[:, 1], base, 2 * radius)
     return Repose(left, right, h, len(on), k * dt, base)
