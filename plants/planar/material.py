@@ -9,8 +9,9 @@ corners plus Coulomb friction.
 its two faces between 20 % and 80 % of its height; ``step_cost`` times settled grains against the
 plant's discs.  ``python -m plants.planar.material repose`` prints the angle against friction,
 ``... speed`` the cost per step.  Measured (``docs/validation.md``, planar section), these grains
-pour to 20-30 deg whatever their friction, short of the 36 and 42 deg sites: the plant does not use
-them yet.
+pour to 17-29 deg for friction 0.2-1.2 (no steeper past 0.6), elongated grains of 3-4 vertices to
+at most about 40 deg, with faces that scatter by 4-10 deg: no smooth curve through 30, 36 and 42
+deg, so the plant does not use them.
 """
 
 from __future__ import annotations
