@@ -73,6 +73,7 @@ def run(
     cycle_time_limit: float = 120.0,
     plant_options: Mapping[str, Any] | None = None,
     overwrite: bool = False,
+    **settings: Any,
 ) -> RunResult:
     """Run a ruleset against a plant and return its summary and time series.
 
@@ -83,8 +84,12 @@ def run(
     (``{"slope_band": "7 deg"}``), as ``--param``.  ``sets``: machine or site fields by dotted path
     (``{"engine.inertia_kgm2": 3}``), as ``--set``.  ``out``: a directory to write the run into, as
     ``ruledsl run --out``; None writes nothing.  ``overwrite``: replace another run's outputs in
-    ``out``, as ``--overwrite``.  The other arguments are those of ``ruledsl run``.
+    ``out``, as ``--overwrite``.  The other arguments are those of ``ruledsl run``; any other field
+    of :class:`~ruledsl.run.RunSpec` (``trace=True``, ``operator="expert"``, ``keep_timeseries`` ...)
+    is taken by name as a keyword, so a new run option needs no edit here.
     """
+    from dataclasses import fields
+
     from ..plant.interface import default_plant
     from ..shipped import default_ruleset
     from .loop import RunInterrupted, RunSpec, run_frame
@@ -106,6 +111,7 @@ def run(
         cycle_time_limit=cycle_time_limit,
         plant_options=dict(plant_options or {}),
         figures=figures,
+        **_spec_settings(settings, {f.name for f in fields(RunSpec)}),
     )
     def prepare_out(d: Path) -> None:  # as the command: once every setting is checked
         if d.is_dir():
@@ -122,3 +128,13 @@ def run(
     return RunResult(summary=summary, timeseries=frame, units=dict(frame.attrs.get("units", {})),
                      out=None if out is None else Path(out))
 
+
+def _spec_settings(settings: Mapping[str, Any], names: set[str]) -> dict[str, Any]:
+    """The keyword arguments of :func:`run` beyond its own that are :class:`RunSpec` fields; a name
+    that is none is a TypeError, as for any Python function, with the nearest field suggested."""
+    from ..errors import did_you_mean
+
+    for key in settings:  # (run's own names never get here: Python binds them to its parameters)
+        if key not in names:
+            raise TypeError(f"run() got an unexpected keyword argument {key!r}" + did_you_mean(key, sorted(names)))
+    return dict(settings)

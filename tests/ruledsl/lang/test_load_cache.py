@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import pytest
 
-import ruledsl.api as api
-import ruledsl.lang.syntax as syntax
+from ruledsl import api
 from ruledsl.errors import CheckError
+from ruledsl.lang import syntax
 from tests.ruledsl.lang_util import HEADER, SPEC
 
 # two deprecated names (a param named like rate(...), a let named like lag(...)) and an unused param

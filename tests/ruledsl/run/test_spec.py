@@ -190,3 +190,33 @@ def test_compare_reaches_the_field(name, tmp_path):
     else:
         want = expected(given)
         assert getattr(got, name) == getattr(want, name) and got.params == want.params
+
+
+@pytest.mark.parametrize("name", FIELDS)
+def test_the_python_api_reaches_the_field(name, tmp_path, monkeypatch):
+    """``ruledsl.run(...)`` takes every RunSpec field by name: its own keywords and, for the rest,
+    the field's name (so a new field needs no edit there); a name that is no field is a TypeError."""
+    import pandas as pd
+
+    from ruledsl.run import loop, outdir
+    from ruledsl.run.results import run as api_run
+
+    seen: list[RunSpec] = []
+
+    def fake_run_frame(spec, prepare_out=None):
+        seen.append(spec)
+        return {"completed": True}, pd.DataFrame({"t": [0.0]})
+
+    monkeypatch.setattr(loop, "run_frame", fake_run_frame)
+    monkeypatch.setattr(outdir, "record", lambda *a, **k: None)
+    value = sample(name, tmp_path)
+    given = with_required(name, value, tmp_path)
+    api_run(**{"plant": TOY, **given})
+    got = seen[0]
+    want = replace(RunSpec(plant=TOY), **given)
+    if name in ("ruleset", "out", "machine", "site"):  # a path or a name: run() takes either form
+        assert str(getattr(got, name)) == str(getattr(want, name))
+    else:
+        assert getattr(got, name) == getattr(want, name)
+    with pytest.raises(TypeError, match="did you mean 'trace'"):
+        api_run(plant=TOY, trcae=True)
