@@ -46,7 +46,12 @@ pile, for the part of the opening below the surface.  Moving straight in, that i
 height times the speed; rising, its horizontal span times the rate of climb; curling about the
 hinge, the opening's middle moves about half as fast as the cutting edge.  Material taken from above the edge lowers the surface there (``depleted``, a state that
 moves with the bucket: cutting into fresh face renews it; out of the pile the face slumps back to its
-slope over ``SLUMP_TIME``).  While buried, the bucket takes material in until its inside is full
+slope over ``SLUMP_TIME``).  While the bucket is in the pile the face above the depression, standing
+at its angle of repose, slides down into it over the same ``SLUMP_TIME`` as far as the material above
+the repose line through the depression's bottom, up to the crest, supplies
+(:meth:`PileModel.slide_supply`): on a high pile it refills the depression whole, under a crest
+just above the edge only in part.  No material enters the bucket by the slide; it changes the depth
+the intake and the cutting resistance see.  While buried, the bucket takes material in until its inside is full
 (the struck volume: the pile in front keeps it from running out over the edge), or, rolled back, until
 it also carries the heap the pile around it supports at the material's internal friction angle; what
 does not fit stays in the pile.  Out of the pile it holds what
@@ -294,14 +299,47 @@ class PileModel:
         rate = self.width * sweep * min(1.0, d / max(oh, 0.05))
         return rate * room if room < 1.0 else rate
 
+    def slide_supply(self, depleted: float, surface_y: float) -> float:
+        """Cross-section [m^2] of the pile above the repose line through the depression's bottom: what
+        the face above a depression ``depleted`` deep under an intact surface at ``surface_y`` can slide
+        into it.
+
+        The line through (x_e, y_s - D) at the face's slope epsilon runs D below the face, parallel
+        to it, up to the crest H, then meets the flat top D / tan(epsilon) further on: a band D thick
+        (vertically) over the face's remaining horizontal run (H - y_s) / tan(epsilon), and the
+        triangle the flat top adds,
+
+            A = D (H - y_s) / tan(epsilon) + D^2 / (2 tan(epsilon)).
+
+        An edge under the flat top (y_s = H) has only the triangle.  The face is at its angle of
+        repose, so an undercut of it fails and slides down (Coetzee and Els 2009: much of a bucket's
+        load enters from the failure zone above the edge); only the material above the repose line
+        can go, and the crest bounds it.
+        """
+        if depleted <= 0.0:
+            return 0.0
+        run = max(self.height - surface_y, 0.0)
+        return depleted * (run + 0.5 * depleted) / self.tan_slope
+
     def depletion_rate(self, d: float, beta: float, u_open: float, w_open: float, depleted: float, *,
-                       opening=None) -> float:
+                       opening=None, surface_y: float | None = None) -> float:
         """d(depleted)/dt: the surface over the edge sinks as the rising opening takes material from above
-        it, is renewed as the bucket moves on into fresh face, and slumps back once the edge is out."""
+        it, is renewed as the bucket moves on into fresh face, and slumps back once the edge is out.
+
+        While buried, the face above the depression slides into it over ``SLUMP_TIME`` as far as it
+        has the material (:meth:`slide_supply` at ``surface_y``, the intact surface over the edge;
+        without it, the crest is taken as out of reach): refilling D over the opening's span takes
+        about D s, so the slide is -(D / T) min(1, A / (D s)).
+        """
         if d <= 0.0:
             return -depleted / SLUMP_TIME if depleted > 0.0 else 0.0
         span = max(self.bucket.open_span(beta) if opening is None else opening[0], 0.1)
-        return max(w_open, 0.0) * smoothstep(d, 0.0, 0.1) - max(u_open, 0.0) * depleted / span
+        rate = max(w_open, 0.0) * smoothstep(d, 0.0, 0.1) - max(u_open, 0.0) * depleted / span
+        if depleted > 0.0:
+            need = depleted * span
+            supply = need if surface_y is None else min(need, self.slide_supply(depleted, surface_y))
+            rate -= supply / (span * SLUMP_TIME)
+        return rate
 
     def held(self, beta: float, tilt: float = 0.0) -> float:
         """Volume [m^3] the bucket holds at rest out of the pile at angle ``beta``; ``tilt`` [rad] is

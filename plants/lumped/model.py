@@ -166,8 +166,8 @@ def derivatives(p: LumpedParams, x: list[float], u: tuple, want_aux: bool = Fals
     if ex_rel <= 0.0:
         depth = 0.0
     else:
-        surf = ex_rel * pile.tan_slope
-        depth = (min(pile.height, surf)) - ey - dep
+        surf = min(pile.height, ex_rel * pile.tan_slope)
+        depth = surf - ey - dep
         if not depth > 0.0:
             depth = 0.0
     w_bucket = (p.bucket_mass + m_load) * G
@@ -274,7 +274,7 @@ def derivatives(p: LumpedParams, x: list[float], u: tuple, want_aux: bool = Fals
         u_o = v + 0.5 * (erx - arm_rate * sl - brate * tdrop * cb)
         w_o = 0.5 * (ery + arm_rate * cl - brate * tdrop * sb)
         fill = pile.intake(depth, beta, u_o, w_o, vol, opening=opening, cos_sin=(cb, sb))
-        ddep = pile.depletion_rate(depth, beta, u_o, w_o, dep, opening=opening)
+        ddep = pile.depletion_rate(depth, beta, u_o, w_o, dep, opening=opening, surface_y=surf)
     else:
         fill = 0.0
         ddep = pile.depletion_rate(0.0, beta, 0.0, 0.0, dep)

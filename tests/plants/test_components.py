@@ -13,7 +13,7 @@ from plants.components.converter import ConverterModel, stall_point
 from plants.components.engine import RPM, EngineModel
 from plants.components.hydraulics import STANDBY_FLOW, HydraulicsModel, pump_torque
 from plants.components.linkage import DEG, LinkageModel
-from plants.components.pile import PileModel, fee_factors
+from plants.components.pile import SLUMP_TIME, PileModel, fee_factors
 from plants.components.steering import articulation_rate, heading_rate, turning_radius
 from plants.components.transmission import Shifter, TransmissionModel
 from plants.components.tyre import axle_loads, slip, traction
@@ -378,6 +378,39 @@ def test_the_crest_cuts_the_failure_wedge_by_hand():
     h_low, h_high = low.strengths(d, beta, 0.0, edge_y=E[1])[0], high.strengths(d, beta, 0.0, edge_y=E[1])[0]
     assert h_low == pytest.approx(h_high * low.wedge_share(d, low.rake(beta), E[1]), rel=1e-12)
     assert h_high == high.strengths(d, beta, 0.0)[0]
+
+
+def test_the_face_slides_into_the_depression_as_far_as_the_crest_gives_by_hand():
+    """An edge under a 36 deg face 1.9 m up, the surface over it sunk 0.3 m: the material above the
+    repose line through the depression's bottom, drawn point by point, is what can slide in; a 2 m
+    crest bounds it, a 4 m one does not."""
+    eps, D, ys = 36 * DEG, 0.3, 1.9
+    t = math.tan(eps)
+    xe = ys / t
+    # below the intact surface (the face to the crest, then the flat top at H = 2) and above the line
+    # through (xe, ys - D) at eps
+    P, S, C, Q = (xe, ys - D), (xe, ys), (2.0 / t, 2.0), ((2.0 + D) / t, 2.0)
+    area = _shoelace([P, Q, C, S])
+    assert area == pytest.approx(D * 0.1 / t + D * D / (2 * t), rel=1e-12)  # the band and the triangle
+    low = PileModel.from_models(Site(pile={"height_m": 2.0}).pile, M.bucket)
+    assert low.slide_supply(D, ys) == pytest.approx(area, rel=1e-12)
+    assert low.slide_supply(0.0, ys) == 0.0
+    # under the flat top only the triangle the top adds
+    assert low.slide_supply(D, 2.0) == pytest.approx(0.5 * D * D / t, rel=1e-12)
+    # buried and standing still, the depression fills at D / T times the share the supply covers of
+    # refilling D over the opening's span
+    beta, tau = 0.0, SLUMP_TIME
+    span = low.bucket.open_span(beta)
+    share = area / (D * span)
+    assert 0.0 < share < 1.0
+    assert low.depletion_rate(1.0, beta, 0.0, 0.0, D, surface_y=ys) == pytest.approx(-D / tau * share, rel=1e-12)
+    # a 4 m pile has the band up to 2.1 m more of face: the supply is whole
+    high = PileModel.from_models(Site(pile={"height_m": 4.0}).pile, M.bucket)
+    assert high.slide_supply(D, ys) > D * span
+    assert high.depletion_rate(1.0, beta, 0.0, 0.0, D, surface_y=ys) == pytest.approx(-D / tau, rel=1e-12)
+    # no depression, no slide; out of the pile the slump is as before
+    assert low.depletion_rate(1.0, beta, 0.0, 0.0, 0.0, surface_y=ys) == 0.0
+    assert low.depletion_rate(0.0, beta, 0.0, 0.0, D, surface_y=ys) == pytest.approx(-D / tau, rel=1e-12)
 
 
 def test_pile_resistance_is_passive_and_mobilised_by_the_edge_motion():
