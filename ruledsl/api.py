@@ -12,9 +12,7 @@ compile); the result is a :class:`~ruledsl.lang.runtime.operator.CompiledRuleset
 from __future__ import annotations
 
 import functools
-import hashlib
 import os
-import threading
 from collections.abc import Mapping
 
 from .lang import examples
@@ -27,15 +25,8 @@ __all__ = [
     "BatchOperator", "CompiledRuleset", "ExampleResult", "Operator", "clear_cache", "evaluate", "load", "run_examples",
 ]
 
-# The rulesets loaded in this process: (kind, file name, sha256 of the text, id of the spec) ->
-# (spec, CompiledRuleset).  Parsing, checking and compiling are deterministic in the text, the
-# file name the spans carry and the plant's spec, and the grammar, checker and compiler are those
-# of the running process, so a hit is what a fresh load would make: the same AST, the same
-# diagnostics (warnings with their spans), the same generated code.  A CompiledRuleset is frozen
-# (``with_params`` makes a new one), so sharing it between runs is safe.
-_CACHE: dict[tuple, tuple] = {}
-_CACHE_SIZE = 8
-_CACHE_LOCK = threading.Lock()
+# How many compiled rulesets :func:`load` keeps in this process (see there).
+CACHE_SIZE = 8
 
 
 def resolve_spec(plant: str | PlantSpec | None) -> PlantSpec:
@@ -69,39 +60,41 @@ def load(
     benchmark's repeated runs so pay the load once.  Errors are not kept: a file with an error
     is read and reported again on every load.
     """
-    from .lang.check.checker import check
-    from .lang.syntax import parse_bytes, parse_text, read_file
+    from .lang.syntax import read_file
 
     spec = resolve_spec(plant)
     if isinstance(path_or_text, str) and "\n" in path_or_text:
-        text = path_or_text
-        key = ("text", "<text>", hashlib.sha256(text.encode("utf-8", "surrogatepass")).hexdigest(), id(spec))
-
-        def parse():
-            return parse_text(text, "<text>")
+        key = ("text", path_or_text, "<text>", spec)
     else:
         data, name = read_file(os.fspath(path_or_text))
-        key = ("file", name, hashlib.sha256(data).hexdigest(), id(spec))
-
-        def parse():
-            return parse_bytes(data, name)
-    hit = _CACHE.get(key) if cache else None
-    if hit is not None and hit[0] is spec:
-        compiled = hit[1]
-    else:
-        compiled = compile_ruleset(check(parse(), spec))
-        if cache:
-            with _CACHE_LOCK:
-                while len(_CACHE) >= _CACHE_SIZE:
-                    del _CACHE[next(iter(_CACHE))]  # the oldest first
-                _CACHE[key] = (spec, compiled)  # the spec is kept too, so its id cannot be reused
+        key = ("file", data, name, spec)
+    if cache:
+        try:
+            hash(spec)
+        except TypeError:  # a plant whose spec holds something unhashable: loaded anew each time
+            cache = False
+    compiled = _compiled(*key) if cache else _compiled.__wrapped__(*key)
     return compiled.with_params(params)
+
+
+@functools.lru_cache(maxsize=CACHE_SIZE)
+def _compiled(kind: str, source: str | bytes, name: str, spec: PlantSpec) -> CompiledRuleset:
+    """The ruleset ``source`` (rule text, or a file's bytes under its ``name``) parsed, checked and
+    compiled for ``spec``.  Kept by its arguments: parsing, checking and compiling are
+    deterministic in the text, the name the spans carry and the spec, so a kept one is what a
+    fresh load would make (the same diagnostics with their spans, the same code), and a
+    CompiledRuleset is frozen (``with_params`` makes a new one), so runs may share it.  An error
+    is raised, not kept."""
+    from .lang.check.checker import check
+    from .lang.syntax import parse_bytes, parse_text
+
+    parsed = parse_text(source, name) if kind == "text" else parse_bytes(source, name)
+    return compile_ruleset(check(parsed, spec))
 
 
 def clear_cache() -> None:
     """Forget the rulesets :func:`load` keeps (see there)."""
-    with _CACHE_LOCK:
-        _CACHE.clear()
+    _compiled.cache_clear()
 
 
 @functools.wraps(examples.evaluate)

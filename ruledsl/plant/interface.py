@@ -29,6 +29,7 @@ This module knows nothing of wheel loaders; the wheel-loader contract lives in `
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Collection, Mapping
 from dataclasses import dataclass, field
@@ -181,6 +182,14 @@ class PlantSpec:
                     "it when called)") if isinstance(ref, str) else ""
             raise ValueError(f"PlantSpec {self.name!r}: {attr} must be {what}, got {ref!r}{hint}")
 
+    @functools.cached_property
+    def _input_policy(self) -> tuple:
+        """What :func:`validate_inputs` checks every step: (continuous inputs with their bounds
+        widened by TOL, discrete inputs with their choices, the number of inputs)."""
+        cont = tuple((i.name, i.low - TOL, i.high + TOL) for i in self.inputs if i.choices is None)
+        disc = tuple((i.name, i.choices) for i in self.inputs if i.choices is not None)
+        return cont, disc, len(self.inputs)
+
     def model(self, kind: str) -> type | None:
         """The machine (``kind="machine"``) or site parameter model class, imported if the spec
         holds the function that imports it."""
@@ -265,43 +274,29 @@ def validate_step(spec: PlantSpec, h: float) -> None:
         )
 
 
-# Per spec (by identity), what validate_inputs checks every step: (spec, continuous inputs with
-# their bounds widened by TOL, discrete inputs with their choices, the number of inputs).
-_POLICIES: dict[int, tuple] = {}
-
-
-def _policy(spec: PlantSpec) -> tuple:
-    hit = _POLICIES.get(id(spec))
-    if hit is None or hit[0] is not spec:
-        cont = tuple((i.name, i.low - TOL, i.high + TOL) for i in spec.inputs if i.choices is None)
-        disc = tuple((i.name, i.choices) for i in spec.inputs if i.choices is not None)
-        hit = (spec, cont, disc, len(spec.inputs))
-        if len(_POLICIES) >= 64:
-            _POLICIES.clear()
-        _POLICIES[id(spec)] = hit  # the spec is kept too, so its id cannot be reused
-    return hit
+def _usual(spec: PlantSpec, inputs: Mapping[str, float | str]) -> bool:
+    """The every-step case of the input policy: each input there (and no other), every number a
+    float within its range, every choice one of its choices."""
+    cont, disc, n = spec._input_policy
+    if len(inputs) != n:
+        return False
+    try:
+        for name, lo, hi in cont:
+            v = inputs[name]
+            if not (v.__class__ is float and lo <= v <= hi):
+                return False
+        for name, choices in disc:
+            if inputs[name] not in choices:
+                return False
+    except (KeyError, TypeError):  # a missing input, an unhashable choice: the checks below say which
+        return False
+    return True
 
 
 def validate_inputs(spec: PlantSpec, inputs: Mapping[str, float | str]) -> None:
     """Apply the input policy of this module; raise PlantInputError on the first violation."""
-    # The every-step case first: each input there (and no other), every number a float within its
-    # range, every choice one of its choices.  Anything else takes the checks below, which name
-    # the first violation (or let an int or a numpy float pass).
-    _, cont, disc, n = _policy(spec)
-    try:
-        if len(inputs) == n:
-            for name, lo, hi in cont:
-                v = inputs[name]
-                if not (v.__class__ is float and lo <= v <= hi):
-                    break
-            else:
-                for name, choices in disc:
-                    if inputs[name] not in choices:
-                        break
-                else:
-                    return
-    except (KeyError, TypeError):
-        pass
+    if _usual(spec, inputs):  # else the checks below name the first violation (or let an int pass)
+        return
     for inp in spec.inputs:
         if inp.name not in inputs:
             raise PlantInputError(f"plant {spec.name!r}: missing input {inp.name!r}")

@@ -100,8 +100,8 @@ def test_rule_text_is_kept_too_and_an_error_is_reported_on_every_load():
 
 
 def test_the_cache_holds_a_few_rulesets_and_drops_the_oldest(tmp_path):
-    texts = [WARNED.replace("param unused = 2", f"param unused = {k}") for k in range(api._CACHE_SIZE + 2)]
+    texts = [WARNED.replace("param unused = 2", f"param unused = {k}") for k in range(api.CACHE_SIZE + 2)]
     loaded = [api.load(t, plant=SPEC) for t in texts]
-    assert len(api._CACHE) == api._CACHE_SIZE
+    assert api._compiled.cache_info().currsize == api.CACHE_SIZE
     assert api.load(texts[-1], plant=SPEC) is loaded[-1]
     assert api.load(texts[0], plant=SPEC) is not loaded[0]
